@@ -1,0 +1,30 @@
+#pragma once
+// Mesh files <-> data_io::Mesh. Formats: OBJ, OFF, STL (ASCII and binary),
+// PLY (ASCII and binary), VTK legacy (.vtk POLYDATA) and VTK XML PolyData
+// (.vtp, through VTK). The format is chosen from the file extension.
+//
+// Units: mesh files carry no unit, so the caller states it (`unit`); the
+// returned Mesh keeps it. Writers write V as stored, in mesh.unit.
+// Non-triangle polygons are fan-triangulated on read.
+// Errors (missing file, bad syntax, index out of range, NaN, absurd counts)
+// throw IoError naming the file and line/field.
+#include <string>
+
+#include "respira/data_io/mesh.h"
+
+namespace respira::data_io {
+
+enum class MeshFormat { kObj, kOff, kStlAscii, kStlBinary, kPlyAscii, kPlyBinary, kVtkLegacy, kVtp };
+
+// Reads any supported format (by extension; .stl/.ply detect ASCII/binary).
+Mesh ReadMesh(const std::string& path, LengthUnit unit = LengthUnit::kMetre);
+// Writes by extension (.stl and .ply are written binary), atomically.
+void WriteMesh(const std::string& path, const Mesh& mesh);
+
+// Parsers from memory (no VTK), used by ReadMesh and by the fuzzers.
+// `name` is used in error messages.
+Mesh ParseMesh(const std::string& bytes, MeshFormat format, const std::string& name,
+               LengthUnit unit = LengthUnit::kMetre);
+std::string SerializeMesh(const Mesh& mesh, MeshFormat format);
+
+}  // namespace respira::data_io

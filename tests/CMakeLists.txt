@@ -1,0 +1,35 @@
+# One test executable per module (or data_io area), made of every *_test.cpp in
+# its folder: one test file per source file, no list to edit. Each TEST is
+# registered with ctest through gtest_discover_tests.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(RESPIRA_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+function(respira_test_folder name folder)
+  file(GLOB _src CONFIGURE_DEPENDS ${folder}/*_test.cpp)
+  if(NOT _src)
+    return()
+  endif()
+  add_executable(${name} ${_src})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    RESPIRA_TEST_DATA_DIR="${RESPIRA_TEST_DATA_DIR}"
+    RESPIRA_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    RESPIRA_CLI="$<TARGET_FILE:respira>")
+  respira_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+respira_test_folder(respira_sim_tests ${CMAKE_CURRENT_SOURCE_DIR}/sim respira::sim Ceres::ceres)
+foreach(area common mesh nifti markers vtk scene)
+  respira_test_folder(respira_data_io_${area}_tests ${CMAKE_CURRENT_SOURCE_DIR}/data_io/${area} respira_data_io_${area})
+endforeach()
+respira_test_folder(respira_registration_tests ${CMAKE_CURRENT_SOURCE_DIR}/registration respira::registration)
+respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
+# Command-line tests run the built program; they need it built first.
+respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
+if(TARGET respira_apps_tests)
+  add_dependencies(respira_apps_tests respira)
+endif()
