@@ -1,0 +1,107 @@
+#pragma once
+// ModelBuilder: turns surface meshes and parameters into a Model<double>.
+//
+//   ModelBuilder b;
+//   RegionParameters p;  p.mass_kg = 1.0;  p.k_elasticity_N_per_m = 50.0;
+//   int sphere = b.AddRegion("sphere", V, F, p);      // V in metres
+//   b.AddCompartment("sphere", {"sphere"});           // incompressible
+//   b.SetGravity({0, 0, -9.81});
+//   Model<double> model = b.Build();
+//
+// Elements: every mesh vertex becomes an element, except vertices that
+// coincide (within share_tolerance_m) with an element already in the model:
+// those are shared, so two regions touching along a seam move as one.
+// Masses: each region's mass_kg is spread over its vertices in proportion to
+// their lumped area; a shared element receives the sum from its regions.
+// All errors throw ModelError with a message naming the region and the cause.
+#include <map>
+#include <stdexcept>
+#include <tuple>
+#include <string>
+#include <vector>
+
+#include "respira/sim/geometry.h"
+#include "respira/sim/model.h"
+
+namespace respira::sim {
+
+class ModelError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct RegionParameters {
+  RegionKind kind = RegionKind::kElastic;
+  double mass_kg = 1.0;                 // total region mass, > 0
+  double k_elasticity_N_per_m = 0.0;    // shape-memory LAF stiffness (elastic, muscular)
+  double damping_N_s_per_m = 0.0;       // viscous medium, per element: F = -c v
+  bool require_closed = false;          // reject open or non-manifold surfaces
+  double share_tolerance_m = 1e-9;      // vertex merge distance with existing elements
+};
+
+class ModelBuilder {
+ public:
+  // Adds a region from a triangulated surface (V: #V by 3 in metres, F: #F by 3,
+  // counter-clockwise from outside). Returns its index.
+  int AddRegion(const std::string& name, const Eigen::MatrixX3d& V, const MatrixX3i& F,
+                const RegionParameters& params);
+  // An incompressible compartment whose contour is the union of the named
+  // regions' triangles, which must form a closed, oriented surface. The target
+  // volume is the rest volume. tolerance_relative: allowed |V - V0| / V0.
+  int AddCompartment(const std::string& name, const std::vector<std::string>& regions,
+                     double tolerance_relative = 1e-12);
+
+  void SetGravity(const Eigen::Vector3d& g_m_per_s2) { gravity_ = g_m_per_s2; }
+  void Fix(const std::vector<Index>& elements);
+  void AddLocalForce(LocalForce f);
+  // Pressure load on the closed surface of the named region.
+  void AddPressureLoad(const std::string& name, const std::string& region, double pressure_Pa,
+                       PiecewiseLinear factor = PiecewiseLinear::Constant());
+  void AddActuator(LinearActuator<double> a);
+  void AddImposedDisplacement(ImposedDisplacement d);
+  void Track(const std::string& name, Index element);
+
+  // Global element indices of region `r`'s vertices, in mesh vertex order.
+  const std::vector<Index>& RegionElements(int r) const { return regions_.at(r).elements; }
+  Index num_elements() const { return static_cast<Index>(positions_.size()); }
+  const Eigen::Vector3d& Position(Index e) const { return positions_.at(e); }
+
+  // Validates everything and produces the model. Throws ModelError.
+  Model<double> Build() const;
+
+ private:
+  struct PendingRegion {
+    std::string name;
+    RegionParameters params;
+    std::vector<Index> elements;  // per mesh vertex
+    MatrixX3i F_local;
+  };
+  struct PendingCompartment {
+    std::string name;
+    std::vector<std::string> regions;
+    double tolerance_relative;
+  };
+  Index FindOrAddElement(const Eigen::Vector3d& p, double tol);
+
+  std::vector<Eigen::Vector3d> positions_;
+  // Hash of positions quantised by the share tolerance, for FindOrAddElement.
+  std::map<std::tuple<long long, long long, long long>, std::vector<Index>> grid_;
+  std::vector<PendingRegion> regions_;
+  std::vector<PendingCompartment> compartments_;
+  std::vector<Index> fixed_;
+  std::vector<LocalForce> local_forces_;
+  std::vector<std::pair<std::string, PressureLoad>> pressure_loads_;  // region name, load
+  std::vector<LinearActuator<double>> actuators_;
+  std::vector<ImposedDisplacement> imposed_;
+  std::vector<TrackedElement> tracked_;
+  Eigen::Vector3d gravity_ = Eigen::Vector3d::Zero();
+};
+
+// Builds the ordered 1-rings and rest coordinates of the shape memory of the
+// region with the given triangles (global indices) at positions X.
+// Throws ModelError for non-manifold vertices or degenerate rings.
+ShapeMemory<double> BuildShapeMemory(const std::string& region_name,
+                                     const std::vector<Index>& elements, const Triangles& F,
+                                     const Matrix3X<double>& X, double k_elasticity_N_per_m);
+
+}  // namespace respira::sim

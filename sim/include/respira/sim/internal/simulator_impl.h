@@ -1,0 +1,315 @@
+#pragma once
+// Implementation of Simulator<T> (simulator.h). Kept in a header because the
+// simulator is a template (double, ceres::Jet); Simulator<double> is
+// instantiated once in sim/src/simulator.cpp.
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "respira/sim/step/adjust_velocities.h"
+#include "respira/sim/step/forces.h"
+#include "respira/sim/step/integrate.h"
+#include "respira/sim/step/project_constraints.h"
+#include "respira/sim/volume.h"
+
+namespace respira::sim {
+
+template <typename T>
+Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
+    : model_(model), options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument("SimulationOptions: " + error);
+  const int n = model_->num_elements();
+  if (static_cast<int>(model_->mass_kg.size()) != n || model_->v.cols() != n ||
+      static_cast<int>(model_->fixed.size()) != n ||
+      static_cast<int>(model_->damping_N_s_per_m.size()) != n)
+    throw std::invalid_argument("Model: per-element arrays disagree in size");
+  ws_.force.setZero(3, n);
+  ws_.x_previous = model_->x;
+  ws_.x_unconstrained = model_->x;
+  ws_.acceleration_previous.setZero(3, n);
+  ws_.direction.setZero(3, n);
+  ws_.pinned.assign(n, 0);
+  ws_.imposed.assign(n, 0);
+  ws_.inverse_mass.assign(n, T(0));
+  for (const ImposedDisplacement& d : model_->imposed_displacements)
+    for (Index e : d.elements) ws_.imposed.at(e) = 1;
+  for (int i = 0; i < n; ++i) {
+    ws_.pinned[i] = model_->fixed[i] || ws_.imposed[i];
+    if (!(ValueOf(model_->mass_kg[i]) > 0.0))
+      throw std::invalid_argument("Model: element " + std::to_string(i) + " has no positive mass");
+    if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
+  }
+  size_t max_corners = 0;
+  for (const auto& c : model_->compartments) max_corners = std::max<size_t>(max_corners, 3 * c.triangles.rows());
+  ws_.corner_gradient.setZero(3, static_cast<Eigen::Index>(max_corners));
+  ws_.pressure_Pa.assign(model_->compartments.size(), T(0));
+  ws_.residual_m3.assign(model_->compartments.size(), 0.0);
+  ws_.memory_self.resize(model_->regions.size());
+  ws_.memory_ring.resize(model_->regions.size());
+  ws_.shortest_edge_m.assign(n, std::numeric_limits<double>::infinity());
+  ws_.region_of_element.assign(n, -1);
+  for (size_t r = 0; r < model_->regions.size(); ++r) {
+    const Region<T>& region = model_->regions[r];
+    ws_.memory_self[r].setZero(3, static_cast<Eigen::Index>(region.elements.size()));
+    ws_.memory_ring[r].setZero(3, static_cast<Eigen::Index>(region.memory.ring.size()));
+    for (Index e : region.elements)
+      if (ws_.region_of_element[e] < 0) ws_.region_of_element[e] = static_cast<int>(r);
+    for (Eigen::Index f = 0; f < region.triangles.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const Index a = region.triangles(f, k), b = region.triangles(f, (k + 1) % 3);
+        const double len = (model_->x_rest.col(a) - model_->x_rest.col(b)).norm();
+        ws_.shortest_edge_m[a] = std::min(ws_.shortest_edge_m[a], len);
+        ws_.shortest_edge_m[b] = std::min(ws_.shortest_edge_m[b], len);
+      }
+  }
+  // Monitor columns.
+  columns_.push_back("time_s");
+  for (const Region<T>& r : model_->regions) {
+    bool has_compartment = false;
+    for (const auto& c : model_->compartments) has_compartment |= (c.name == r.name);
+    if (r.closed && !has_compartment) columns_.push_back(r.name + ".volume_m3");
+    columns_.push_back(r.name + ".kinetic_energy_J");
+    columns_.push_back(r.name + ".centroid_x_m");
+    columns_.push_back(r.name + ".centroid_y_m");
+    columns_.push_back(r.name + ".centroid_z_m");
+  }
+  for (const auto& c : model_->compartments) {
+    columns_.push_back(c.name + ".volume_m3");
+    columns_.push_back(c.name + ".pressure_Pa");
+    columns_.push_back(c.name + ".residual_m3");
+  }
+  for (const TrackedElement& t : model_->tracked) {
+    columns_.push_back(t.name + ".x_m");
+    columns_.push_back(t.name + ".y_m");
+    columns_.push_back(t.name + ".z_m");
+  }
+}
+
+template <typename T>
+bool Simulator<T>::Step() {
+  const double dt = options_.time_step_s;
+  const ParallelOptions par{options_.threads, options_.parallel_min_items};
+  const Matrix3X<T> v_start = model_->v;  // restored if the step fails
+  // 1. Sum of the applied forces on every element.
+  const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
+  ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
+  // 2. Explicit integration, without constraints.
+  IntegrateUnconstrained(model_, options_.integrator, dt, par, &ws_);
+  // 3. Constraints: imposed displacements and incompressibility.
+  std::string error;
+  if (!ProjectConstraints(model_, time_s_ + dt, dt, par, options_.constraints.max_sweeps, &ws_, &error)) {
+    stop_ = StopReason{steps_, time_s_, "", -1, error, 0.0};
+    failure_ = TerminationType::kConstraintFailure;
+    model_->x = ws_.x_previous;
+    model_->v = v_start;
+    return false;
+  }
+  // 4. Velocities include the displacements imposed by the constraints.
+  AdjustVelocities(model_, dt, par, &ws_);
+  if (options_.guard.enabled && !CheckStep()) {
+    model_->x = ws_.x_previous;
+    model_->v = v_start;
+    failure_ = TerminationType::kUnstable;
+    return false;
+  }
+  ++steps_;
+  time_s_ = options_.time_step_s * static_cast<double>(steps_);  // no drift from summing dt
+  return true;
+}
+
+template <typename T>
+bool Simulator<T>::CheckStep() {
+  const int n = model_->num_elements();
+  const double frac = options_.guard.max_fraction_of_edge;
+  for (int i = 0; i < n; ++i) {
+    if (model_->fixed[i]) continue;
+    bool bad = false;
+    std::string what;
+    for (int k = 0; k < 3; ++k)
+      if (!IsFinite(model_->x(k, i)) || !IsFinite(model_->v(k, i))) bad = true;
+    if (bad) {
+      what = "non-finite position or velocity";
+    } else {
+      const double moved = ValueOf((model_->x.col(i) - ws_.x_previous.col(i)).norm());
+      const double limit = frac * ws_.shortest_edge_m[i];
+      if (moved > limit) {
+        bad = true;
+        std::ostringstream s;
+        s << "element moved " << moved << " m in one step, more than " << frac
+          << " of its shortest incident edge (" << ws_.shortest_edge_m[i] << " m)";
+        what = s.str();
+      }
+    }
+    if (bad) {
+      const int r = ws_.region_of_element[i];
+      stop_.step = steps_;
+      stop_.time_s = time_s_;
+      stop_.element = i;
+      stop_.region = r >= 0 ? model_->regions[r].name : "";
+      stop_.what = what;
+      stop_.suggested_time_step_s = 0.5 * options_.time_step_s;
+      return false;
+    }
+  }
+  return true;
+}
+
+template <typename T>
+SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>& observer) {
+  SimulationSummary summary;
+  summary.nodes = model_->num_elements();
+  summary.time_step_s = options_.time_step_s;
+  if (options_.guard.estimate_critical_time_step) {
+    summary.critical_time_step_s = EstimateCriticalTimeStep();
+    if (summary.critical_time_step_s > 0 && options_.time_step_s > summary.critical_time_step_s) {
+      std::ostringstream s;
+      s << "time_step_s = " << options_.time_step_s << " exceeds the explicit stability limit of about "
+        << summary.critical_time_step_s << " s (2 sqrt(m/k_eff)); the run may diverge";
+      summary.warnings.push_back(s.str());
+    }
+  }
+  const int64_t total = static_cast<int64_t>(std::llround(options_.duration_s / options_.time_step_s));
+  bool keep_going = observer ? observer(*this) : true;
+  double wall = 0.0;
+  TerminationType termination = TerminationType::kCompleted;
+  while (keep_going && steps_ < total) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool ok = Step();
+    wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!ok) {
+      termination = failure_;
+      break;
+    }
+    const bool last = steps_ == total;
+    const bool sample = options_.monitor_every_n_steps > 0 && steps_ % options_.monitor_every_n_steps == 0;
+    if (observer && (sample || last)) keep_going = observer(*this);
+    if (!keep_going) termination = TerminationType::kStoppedByObserver;
+  }
+  // After a failure the model holds the last good state: let the observer
+  // record it, unless it was just recorded.
+  if (termination != TerminationType::kCompleted && termination != TerminationType::kStoppedByObserver &&
+      observer && !(options_.monitor_every_n_steps > 0 && steps_ % options_.monitor_every_n_steps == 0))
+    observer(*this);
+  if (termination == TerminationType::kUnstable && summary.critical_time_step_s > 0)
+    stop_.suggested_time_step_s = std::min(stop_.suggested_time_step_s, 0.9 * summary.critical_time_step_s);
+  summary.termination_type = termination;
+  summary.steps = steps_;
+  summary.simulated_time_s = time_s_;
+  summary.wall_time_s = wall;
+  summary.stop = termination == TerminationType::kCompleted ? StopReason{} : stop_;
+  for (size_t r = 0; r < model_->regions.size(); ++r)
+    if (model_->regions[r].closed)
+      summary.final_volumes_m3.emplace_back(model_->regions[r].name, ValueOf(RegionVolume(static_cast<int>(r))));
+  for (size_t c = 0; c < model_->compartments.size(); ++c)
+    summary.final_volumes_m3.emplace_back(model_->compartments[c].name + " (compartment)",
+                                          ValueOf(CompartmentVolume(static_cast<int>(c))));
+  std::ostringstream msg;
+  switch (termination) {
+    case TerminationType::kCompleted: msg << "completed " << steps_ << " steps"; break;
+    case TerminationType::kStoppedByObserver: msg << "stopped by the observer after " << steps_ << " steps"; break;
+    default:
+      msg << "step " << stop_.step << " at t = " << stop_.time_s << " s failed: " << stop_.what;
+      if (!stop_.region.empty()) msg << " (region '" << stop_.region << "', element " << stop_.element << ")";
+      if (stop_.suggested_time_step_s > 0) msg << "; try time_step_s <= " << stop_.suggested_time_step_s;
+  }
+  summary.message = msg.str();
+  return summary;
+}
+
+template <typename T>
+T Simulator<T>::RegionVolume(int region) const {
+  return SurfaceVolume(model_->x, model_->regions.at(region).triangles);
+}
+
+template <typename T>
+T Simulator<T>::CompartmentVolume(int compartment) const {
+  return sim::CompartmentVolume(model_->x, model_->compartments.at(compartment),
+                                ParallelOptions{options_.threads, options_.parallel_min_items},
+                                &ws_.block_sums);
+}
+
+template <typename T>
+T Simulator<T>::KineticEnergy(int region) const {
+  T e = T(0);
+  for (Index i : model_->regions.at(region).elements)
+    e += T(0.5) * model_->mass_kg[i] * model_->v.col(i).squaredNorm();
+  return e;
+}
+
+template <typename T>
+std::vector<double> Simulator<T>::SampleMonitors() const {
+  std::vector<double> out;
+  out.reserve(columns_.size());
+  out.push_back(time_s_);
+  for (size_t r = 0; r < model_->regions.size(); ++r) {
+    const Region<T>& reg = model_->regions[r];
+    bool has_compartment = false;
+    for (const auto& c : model_->compartments) has_compartment |= (c.name == reg.name);
+    if (reg.closed && !has_compartment) out.push_back(ValueOf(RegionVolume(static_cast<int>(r))));
+    out.push_back(ValueOf(KineticEnergy(static_cast<int>(r))));
+    Vec3<T> c = Vec3<T>::Zero();
+    for (Index i : reg.elements) c += model_->x.col(i);
+    c /= T(static_cast<double>(std::max<size_t>(1, reg.elements.size())));
+    for (int k = 0; k < 3; ++k) out.push_back(ValueOf(c(k)));
+  }
+  for (size_t c = 0; c < model_->compartments.size(); ++c) {
+    const double v = ValueOf(CompartmentVolume(static_cast<int>(c)));
+    out.push_back(v);
+    out.push_back(ValueOf(ws_.pressure_Pa[c]));
+    out.push_back(v - ValueOf(model_->compartments[c].target_volume_m3));
+  }
+  for (const TrackedElement& t : model_->tracked)
+    for (int k = 0; k < 3; ++k) out.push_back(ValueOf(model_->x(k, t.element)));
+  return out;
+}
+
+template <typename T>
+double Simulator<T>::EstimateCriticalTimeStep(int iterations) const {
+  // Power iteration on M^-1 K, with K u from central differences of the
+  // forces (damping and constant loads cancel in the difference).
+  const int n = model_->num_elements();
+  StepWorkspace<T> ws = ws_;
+  Matrix3X<double> u(3, n);
+  uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed seed: deterministic estimate
+  double mean_edge = 0.0;
+  int counted = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      u(k, i) = ws_.pinned[i] ? 0.0 : (static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5);
+    }
+    if (std::isfinite(ws_.shortest_edge_m[i])) {
+      mean_edge += ws_.shortest_edge_m[i];
+      ++counted;
+    }
+  }
+  const double eps = 1e-7 * (counted ? mean_edge / counted : 1.0);
+  const Matrix3X<T> v0 = Matrix3X<T>::Zero(3, n);
+  double lambda = 0.0;
+  for (int it = 0; it < iterations; ++it) {
+    const double norm = u.norm();
+    if (norm == 0.0) return 0.0;
+    u /= norm;
+    const Matrix3X<T> xp = model_->x + (eps * u).template cast<T>();
+    const Matrix3X<T> xm = model_->x - (eps * u).template cast<T>();
+    ComputeForces(*model_, xp, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    Matrix3X<double> fp(3, n);
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < 3; ++k) fp(k, i) = ValueOf(ws.force(k, i));
+    ComputeForces(*model_, xm, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    Matrix3X<double> w(3, n);
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < 3; ++k)
+        w(k, i) = ws_.pinned[i] ? 0.0 : -(fp(k, i) - ValueOf(ws.force(k, i))) / (2 * eps) /
+                                            ValueOf(model_->mass_kg[i]);
+    lambda = w.norm();
+    u = w;
+  }
+  if (!(lambda > 0.0)) return 0.0;
+  return 2.0 / std::sqrt(lambda);
+}
+
+}  // namespace respira::sim

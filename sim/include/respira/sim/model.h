@@ -1,0 +1,153 @@
+#pragma once
+// The discrete model (section 2.2 of the source paper): elements (point masses)
+// organised into regions through triangulated surfaces, plus the forces and
+// constraints that act on them. A Model is plain data in structure-of-arrays
+// form; the step (simulator.h) and the kernels (shape_memory.h, volume.h) are
+// functions of it. Build one with ModelBuilder (builder.h); CastModel turns a
+// Model<double> into a Model<ceres::Jet<...>> for exact derivatives.
+//
+// Units: metres, kilograms, seconds, newtons, pascals throughout.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "respira/sim/time_function.h"
+#include "respira/sim/types.h"
+
+namespace respira::sim {
+
+// Shape-memory data of an elastic (or muscular) region: one entry per region
+// node, in the order of Region::elements. Rings are global element indices,
+// stored as CSR (ring_offset has nodes + 1 entries).
+template <typename T>
+struct ShapeMemory {
+  T k_elasticity_N_per_m = T(0);
+  std::vector<int32_t> ring_offset;
+  std::vector<Index> ring;
+  std::vector<uint8_t> ring_closed;
+  std::vector<T> alpha_m, beta_m, gamma_m;
+  // Gather structure for the reaction forces: for region node l, the slots
+  // in_slot[in_offset[l] .. in_offset[l+1]) of the per-ring-entry buffer that
+  // hold forces on it, in a fixed order (so sums do not depend on threads).
+  std::vector<int32_t> in_offset;
+  std::vector<int32_t> in_slot;
+};
+
+template <typename T>
+struct Region {
+  std::string name;
+  RegionKind kind = RegionKind::kElastic;
+  std::vector<Index> elements;  // global element indices; regions may share elements
+  Triangles triangles;          // global element indices
+  bool closed = false;          // every edge shared by exactly two triangles
+  ShapeMemory<T> memory;        // used by kElastic and kMuscular
+};
+
+// A volume held constant: one closed contour made of the triangles of one or
+// several regions (e.g. diaphragm + abdomen). Solved by mass-weighted
+// projection along grad V (constraints.h). Its pressure is reported from the
+// multiplier.
+template <typename T>
+struct Compartment {
+  std::string name;
+  Triangles triangles;          // global indices, outward
+  T target_volume_m3 = T(0);
+  double tolerance_m3 = 0.0;    // |V - target| allowed after the constraint sweep
+  // The distinct elements of the contour and, for each, the face corners it
+  // owns (CSR, fixed order), for a thread-count independent gradient gather.
+  std::vector<Index> vertices;
+  std::vector<int32_t> corner_offset;
+  std::vector<int32_t> corner;  // f * 3 + corner
+};
+
+// A locally applied force: force_N * factor(t) on each listed element.
+struct LocalForce {
+  std::string name;
+  std::vector<Index> elements;
+  Eigen::Vector3d force_N = Eigen::Vector3d::Zero();
+  PiecewiseLinear factor = PiecewiseLinear::Constant();
+};
+
+// A pressure load on a closed contour: F_i = -p(t) grad_i V, p in Pa
+// (positive p pushes inwards, i.e. compresses).
+struct PressureLoad {
+  std::string name;
+  Triangles triangles;
+  double pressure_Pa = 0.0;
+  PiecewiseLinear factor = PiecewiseLinear::Constant();
+};
+
+// A Linear Actuator Force F = -k (P - P_target) on one element. The target
+// comes from a provider: a fixed point, a point that follows another element,
+// or any function of the positions and time. Shape memory is a LAF too, but
+// it has its own vectorised path (ShapeMemory above).
+template <typename T>
+struct LinearActuator {
+  enum class TargetKind { kFixedPoint, kElement, kFunction };
+  std::string name;
+  Index element = 0;
+  T k_N_per_m = T(0);
+  TargetKind target_kind = TargetKind::kFixedPoint;
+  Vec3<T> target_point_m = Vec3<T>::Zero();  // kFixedPoint
+  Index target_element = 0;                  // kElement: the target is that element's position;
+                                             // it receives the opposite force (a zero-length spring)
+  std::function<Vec3<T>(const Matrix3X<T>& x, double t_s)> target_function;  // kFunction
+};
+
+// x_i(t) = x_rest_i + displacement_m * factor(t) for each listed element.
+struct ImposedDisplacement {
+  std::string name;
+  std::vector<Index> elements;
+  Eigen::Vector3d displacement_m = Eigen::Vector3d::Zero();
+  PiecewiseLinear factor = PiecewiseLinear::Constant();
+};
+
+// A named element whose trajectory is monitored.
+struct TrackedElement {
+  std::string name;
+  Index element = 0;
+};
+
+template <typename T>
+struct Model {
+  // ---- elements (3 by #elements / #elements)
+  Matrix3X<T> x;           // position, m
+  Matrix3X<T> v;           // velocity, m/s
+  Matrix3X<double> x_rest; // rest position, m (reference for imposed displacements)
+  std::vector<T> mass_kg;
+  std::vector<T> damping_N_s_per_m;  // viscous medium: F = -c v
+  std::vector<uint8_t> fixed;        // 1: never moves
+
+  // ---- structure
+  std::vector<Region<T>> regions;
+  std::vector<Compartment<T>> compartments;
+
+  // ---- forces
+  Vec3<T> gravity_m_per_s2 = Vec3<T>::Zero();
+  std::vector<LocalForce> local_forces;
+  std::vector<PressureLoad> pressure_loads;
+  std::vector<LinearActuator<T>> actuators;
+
+  // ---- constraints besides compartments
+  std::vector<ImposedDisplacement> imposed_displacements;
+
+  // ---- monitors
+  std::vector<TrackedElement> tracked;
+
+  Index num_elements() const { return static_cast<Index>(x.cols()); }
+  // Index of the region called `name`, or -1.
+  int FindRegion(const std::string& name) const {
+    for (size_t r = 0; r < regions.size(); ++r)
+      if (regions[r].name == name) return static_cast<int>(r);
+    return -1;
+  }
+};
+
+// Copies a double model into scalar type U (e.g. ceres::Jet) with zero
+// derivative parts; set the parameters of interest afterwards.
+template <typename U>
+Model<U> CastModel(const Model<double>& m);
+
+}  // namespace respira::sim
+
+#include "respira/sim/internal/cast_model.h"

@@ -1,0 +1,151 @@
+#pragma once
+// The simulation run: options, the step loop and its summary.
+//
+//   sim::Model<double> model = builder.Build();
+//   sim::SimulationOptions options;
+//   options.time_step_s = 1e-3;  options.duration_s = 2.0;
+//   sim::Simulator<double> simulator(&model, options);
+//   sim::SimulationSummary summary = simulator.Run([](const auto& s) {
+//     auto values = s.SampleMonitors();  // columns: s.MonitorColumns()
+//     return true;                       // false stops the run
+//   });
+//   std::cout << summary.BriefReport() << "\n";
+//
+// One step from t to t + dt is the paper's algorithm (section 2.4), each part
+// in its own file under step/:
+//   1. forces.h               sum of the applied forces on every element
+//   2. integrate.h            explicit integration without constraints
+//   3. project_constraints.h  imposed displacements, incompressibility
+//   4. adjust_velocities.h    velocities include the imposed displacements
+//
+// Stability guard: before the run the critical time step is estimated
+// (2 / sqrt(lambda_max(M^-1 K)), by power iteration on the force Jacobian) and
+// a warning is issued when time_step_s exceeds it. During the run, a
+// non-finite value or an element moving more than max_fraction_of_edge of its
+// shortest incident edge in one step stops the run (TerminationType::kUnstable)
+// with the step, time, region and a suggested time step.
+//
+// Threads: the per-element loops run on `threads` OpenMP threads; all
+// reductions use fixed blocks, so results are bitwise identical for any count.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "respira/sim/model.h"
+#include "respira/sim/step/workspace.h"
+
+namespace respira::sim {
+
+struct SimulationOptions {
+  double time_step_s = 1e-3;
+  double duration_s = 1.0;
+  IntegratorType integrator = IntegratorType::kSymplecticEuler;
+  int threads = 1;
+  // Loops over fewer items than this run on one thread (start-up costs more).
+  int parallel_min_items = 2048;
+  // The observer passed to Run is called at t = 0, every this many steps, and
+  // at the end. 0: only at the start and the end.
+  int monitor_every_n_steps = 10;
+  struct Constraints {
+    int max_sweeps = 100;  // Gauss-Seidel sweeps over coupled constraints
+  } constraints;
+  struct Guard {
+    bool enabled = true;
+    double max_fraction_of_edge = 0.5;  // per-step motion limit, of the shortest incident edge
+    bool estimate_critical_time_step = true;
+  } guard;
+
+  bool IsValid(std::string* error) const;
+};
+
+enum class TerminationType {
+  kCompleted,          // reached duration_s
+  kUnstable,           // non-finite value or excessive motion (see stop)
+  kConstraintFailure,  // a constraint could not be satisfied
+  kStoppedByObserver,  // the observer returned false
+};
+const char* TerminationTypeToString(TerminationType t);
+
+// Where and why a run stopped early.
+struct StopReason {
+  int64_t step = -1;      // index of the failed step (0-based); -1: none
+  double time_s = 0.0;    // time at the start of the failed step
+  std::string region;     // region of the offending element, if any
+  Index element = -1;
+  std::string what;
+  double suggested_time_step_s = 0.0;
+};
+
+struct SimulationSummary {
+  TerminationType termination_type = TerminationType::kCompleted;
+  std::string message;
+  int64_t steps = 0;                    // steps completed
+  double simulated_time_s = 0.0;
+  double wall_time_s = 0.0;             // stepping alone, without the observer
+  int nodes = 0;
+  double time_step_s = 0.0;
+  double critical_time_step_s = 0.0;    // estimate; 0 if not estimated
+  std::vector<std::string> warnings;
+  StopReason stop;
+  std::vector<std::pair<std::string, double>> final_volumes_m3;  // regions (closed) and compartments
+
+  bool IsSolutionUsable() const {
+    return termination_type == TerminationType::kCompleted ||
+           termination_type == TerminationType::kStoppedByObserver;
+  }
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+template <typename T>
+class Simulator {
+ public:
+  // The model must outlive the simulator. Throws std::invalid_argument if the
+  // options are invalid.
+  Simulator(Model<T>* model, const SimulationOptions& options);
+
+  // One step (the four parts). Returns false if the step failed; then
+  // stop_reason() says why and the model holds the last good state.
+  bool Step();
+  // Steps until duration_s, calling the observer as described above.
+  SimulationSummary Run(const std::function<bool(const Simulator&)>& observer = {});
+
+  double time_s() const { return time_s_; }
+  int64_t steps() const { return steps_; }
+  const Model<T>& model() const { return *model_; }
+  const SimulationOptions& options() const { return options_; }
+  const StopReason& stop_reason() const { return stop_; }
+  TerminationType failure_type() const { return failure_; }
+
+  // Monitor columns with units, e.g. "time_s", "sphere.volume_m3",
+  // "sphere.pressure_Pa", "sphere.kinetic_energy_J", "sphere.centroid_x_m",
+  // "tip.x_m", and the values of the current state in the same order.
+  const std::vector<std::string>& MonitorColumns() const { return columns_; }
+  std::vector<double> SampleMonitors() const;
+
+  // Compartment pressures of the last step, Pa (gauge, positive compressed).
+  const std::vector<T>& CompartmentPressures() const { return ws_.pressure_Pa; }
+  T RegionVolume(int region) const;       // m^3 (closed regions)
+  T CompartmentVolume(int compartment) const;
+  T KineticEnergy(int region) const;      // J
+  // Estimates the explicit critical time step (s) of the current state.
+  double EstimateCriticalTimeStep(int iterations = 40) const;
+
+ private:
+  bool CheckStep();
+  Model<T>* model_;
+  SimulationOptions options_;
+  mutable StepWorkspace<T> ws_;
+  Matrix3X<T> velocity_scratch_;
+  std::vector<std::string> columns_;
+  double time_s_ = 0.0;
+  int64_t steps_ = 0;
+  StopReason stop_;
+  TerminationType failure_ = TerminationType::kCompleted;
+};
+
+extern template class Simulator<double>;
+
+}  // namespace respira::sim
+
+#include "respira/sim/internal/simulator_impl.h"

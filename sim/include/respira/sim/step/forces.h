@@ -1,0 +1,94 @@
+#pragma once
+// Step part 1 of the paper (section 2.4): for each region, for each element,
+// the sum of the applied forces. Force fields (gravity), the viscous medium,
+// locally applied forces, pressure loads, Linear Actuator Forces, and the
+// shape-memory LAF of elastic regions.
+#include "respira/sim/shape_memory.h"
+#include "respira/sim/step/workspace.h"
+#include "respira/sim/volume.h"
+
+namespace respira::sim {
+
+// Shape-memory forces of one region, added to `force`. Parallel over nodes;
+// the gather is in a fixed order, so the sum is the same for any thread count.
+template <typename T>
+void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const ParallelOptions& par,
+                          Matrix3X<T>* self, Matrix3X<T>* ring_force, Matrix3X<T>* force) {
+  const ShapeMemory<T>& sm = region.memory;
+  const int nodes = static_cast<int>(region.elements.size());
+  const T k = sm.k_elasticity_N_per_m;
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
+  for (int l = 0; l < nodes; ++l) {
+    const int begin = sm.ring_offset[l];
+    const int n = sm.ring_offset[l + 1] - begin;
+    Eigen::Matrix<T, 3, Eigen::Dynamic, 0, 3, kMaxRing> Q(3, n);
+    for (int j = 0; j < n; ++j) Q.col(j) = x.col(sm.ring[begin + j]);
+    auto reaction = ring_force->middleCols(begin, n);
+    const Vec3<T> r = ShapeMemoryResidualAndReaction(
+        Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l],
+        Vec3<T>(x.col(region.elements[l])), k, reaction);
+    self->col(l) = -k * r;
+  }
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
+  for (int l = 0; l < nodes; ++l) {
+    Vec3<T> f = self->col(l);
+    for (int s = sm.in_offset[l]; s < sm.in_offset[l + 1]; ++s) f += ring_force->col(sm.in_slot[s]);
+    force->col(region.elements[l]) += f;
+  }
+}
+
+// All forces at time t_s on positions x and velocities v_est (the velocity
+// estimate the integrator supplies for velocity-dependent forces).
+template <typename T>
+void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T>& v_est,
+                   double t_s, const ParallelOptions& par, bool include_damping, StepWorkspace<T>* ws) {
+  Matrix3X<T>& f = ws->force;
+  const int n = model.num_elements();
+  // Force fields and the viscous medium: F = m g - c v.
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
+  for (int i = 0; i < n; ++i) {
+    Vec3<T> fi = model.mass_kg[i] * model.gravity_m_per_s2;
+    if (include_damping) fi -= model.damping_N_s_per_m[i] * v_est.col(i);
+    f.col(i) = fi;
+  }
+  // Locally applied forces, known in intensity and direction at any time.
+  for (const LocalForce& lf : model.local_forces) {
+    const T s = T(lf.factor(t_s));
+    if (s == T(0)) continue;
+    const Vec3<T> F = lf.force_N.template cast<T>() * s;
+    for (Index e : lf.elements) f.col(e) += F;
+  }
+  // Pressure loads: F_i = -p grad_i V (serial: small and rare).
+  for (const PressureLoad& pl : model.pressure_loads) {
+    const T p = T(pl.pressure_Pa * pl.factor(t_s));
+    for (Eigen::Index t = 0; t < pl.triangles.rows(); ++t) {
+      const Index a = pl.triangles(t, 0), b = pl.triangles(t, 1), c = pl.triangles(t, 2);
+      Vec3<T> ga, gb, gc;
+      FaceVolumeGradient<T>(x.col(a), x.col(b), x.col(c), &ga, &gb, &gc);
+      f.col(a) -= p * ga;
+      f.col(b) -= p * gb;
+      f.col(c) -= p * gc;
+    }
+  }
+  // Linear Actuator Forces F = -k (P - P_target).
+  for (const LinearActuator<T>& a : model.actuators) {
+    Vec3<T> target = a.target_point_m;
+    switch (a.target_kind) {
+      case LinearActuator<T>::TargetKind::kFixedPoint: target = a.target_point_m; break;
+      case LinearActuator<T>::TargetKind::kElement: target = x.col(a.target_element); break;
+      case LinearActuator<T>::TargetKind::kFunction: target = a.target_function(x, t_s); break;
+    }
+    const Vec3<T> F = -a.k_N_per_m * (Vec3<T>(x.col(a.element)) - target);
+    f.col(a.element) += F;
+    if (a.target_kind == LinearActuator<T>::TargetKind::kElement) f.col(a.target_element) -= F;
+  }
+  // Local shape memory of elastic and muscular regions.
+  for (size_t r = 0; r < model.regions.size(); ++r) {
+    const Region<T>& region = model.regions[r];
+    if (region.kind != RegionKind::kElastic && region.kind != RegionKind::kMuscular) continue;
+    if (region.memory.ring_offset.empty()) continue;
+    AddShapeMemoryForces(region, x, par, &ws->memory_self[r], &ws->memory_ring[r], &f);
+  }
+}
+
+}  // namespace respira::sim

@@ -1,0 +1,156 @@
+#pragma once
+// Step part 3: take local and global constraints into account by direct
+// projection along the constraint gradient (section 2.4 of the paper).
+//
+// - Imposed displacements put their elements at x_rest + d f(t).
+// - Each compartment's volume is restored by moving its free elements along
+//   the mass-weighted volume gradient, dx_i = l grad_i V / m_i (pinned
+//   elements have infinite mass and do not move). V(x + l d) is a cubic in l,
+//   so one projection is exact and non-iterative: l is the real root of
+//   smallest magnitude of V(l) = V_target (none: the step fails).
+// - Coupled constraints (compartments sharing elements) are swept in turn,
+//   Gauss-Seidel style, until every residual is within its tolerance.
+//
+// Pressure: the projection is the impulse of a force F_i = l grad_i V / dt^2,
+// i.e. of a pressure p = l / dt^2 (Pa) on the contour. It is reported gauge
+// (relative to the outside medium), positive when the content is compressed.
+#include <string>
+
+#include "respira/sim/step/workspace.h"
+#include "respira/sim/volume.h"
+
+namespace respira::sim {
+
+// Sum of per-face terms in fixed blocks (deterministic for any thread count).
+template <typename T, typename FaceTerm>
+T BlockedSum(Eigen::Index faces, const ParallelOptions& par, std::vector<T>* blocks, const FaceTerm& term) {
+  const int nb = static_cast<int>((faces + kReductionBlock - 1) / kReductionBlock);
+  blocks->assign(static_cast<size_t>(nb), T(0));
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (faces >= par.min_items)
+  for (int b = 0; b < nb; ++b) {
+    T s = T(0);
+    const Eigen::Index end = std::min<Eigen::Index>(faces, Eigen::Index(b + 1) * kReductionBlock);
+    for (Eigen::Index f = Eigen::Index(b) * kReductionBlock; f < end; ++f) s += term(f);
+    (*blocks)[b] = s;
+  }
+  T total = T(0);
+  for (const T& s : *blocks) total += s;
+  return total;
+}
+
+template <typename T>
+T CompartmentVolume(const Matrix3X<T>& x, const Compartment<T>& c, const ParallelOptions& par,
+                    std::vector<T>* blocks) {
+  const Triangles& F = c.triangles;
+  return BlockedSum<T>(F.rows(), par, blocks, [&](Eigen::Index f) {
+           return x.col(F(f, 0)).dot(x.col(F(f, 1)).cross(x.col(F(f, 2))));
+         }) / T(6);
+}
+
+// Projects one compartment. Returns false (with *error) if the cubic has no
+// real root. Adds l / dt^2 to *pressure_Pa.
+template <typename T>
+bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, const ParallelOptions& par,
+                        StepWorkspace<T>* ws, T* pressure_Pa, std::string* error) {
+  Matrix3X<T>& x = model->x;
+  const Triangles& F = c.triangles;
+  const Eigen::Index nf = F.rows();
+  // grad V at the face corners, then gathered per vertex in a fixed order.
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    Vec3<T> ga, gb, gc;
+    FaceVolumeGradient<T>(x.col(F(f, 0)), x.col(F(f, 1)), x.col(F(f, 2)), &ga, &gb, &gc);
+    ws->corner_gradient.col(3 * f) = ga;
+    ws->corner_gradient.col(3 * f + 1) = gb;
+    ws->corner_gradient.col(3 * f + 2) = gc;
+  }
+  const int nv = static_cast<int>(c.vertices.size());
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
+  for (int k = 0; k < nv; ++k) {
+    const Index e = c.vertices[k];
+    Vec3<T> g = Vec3<T>::Zero();
+    for (int s = c.corner_offset[k]; s < c.corner_offset[k + 1]; ++s) g += ws->corner_gradient.col(c.corner[s]);
+    ws->direction.col(e) = g * ws->inverse_mass[e];  // 0 for pinned elements
+  }
+  // 6 V(l) = c0 + c1 l + c2 l^2 + c3 l^3, summed over faces in fixed blocks.
+  const Matrix3X<T>& d = ws->direction;
+  const int nb = static_cast<int>((nf + kReductionBlock - 1) / kReductionBlock);
+  ws->block_cubic.assign(static_cast<size_t>(nb), {T(0), T(0), T(0), T(0)});
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
+  for (int b = 0; b < nb; ++b) {
+    std::array<T, 4> s{T(0), T(0), T(0), T(0)};
+    const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(b + 1) * kReductionBlock);
+    for (Eigen::Index f = Eigen::Index(b) * kReductionBlock; f < end; ++f) {
+      const Index a = F(f, 0), bb = F(f, 1), cc = F(f, 2);
+      const std::array<T, 4> t =
+          FaceVolumeCubic<T>(x.col(a), x.col(bb), x.col(cc), d.col(a), d.col(bb), d.col(cc));
+      for (int p = 0; p < 4; ++p) s[p] += t[p];
+    }
+    ws->block_cubic[b] = s;
+  }
+  std::array<T, 4> coef{T(0), T(0), T(0), T(0)};
+  for (const auto& s : ws->block_cubic)
+    for (int p = 0; p < 4; ++p) coef[p] += s[p];
+  coef[0] -= T(6) * c.target_volume_m3;
+  double root = 0.0;
+  if (!SmallestRealCubicRoot(ValueOf(coef[0]), ValueOf(coef[1]), ValueOf(coef[2]),
+                             ValueOf(coef[3]), &root)) {
+    if (error) *error = "compartment '" + c.name + "': the volume constraint has no real solution";
+    return false;
+  }
+  // One Newton step in T from the double root: same value, and for Jets the
+  // exact derivative dl = -(dp/dtheta) / p'(l) (implicit function theorem).
+  const T l0 = T(root);
+  const T p_l = coef[0] + l0 * (coef[1] + l0 * (coef[2] + l0 * coef[3]));
+  const T dp_l = coef[1] + l0 * (T(2) * coef[2] + l0 * T(3) * coef[3]);
+  const T l = l0 - p_l / dp_l;
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
+  for (int k = 0; k < nv; ++k) {
+    const Index e = c.vertices[k];
+    x.col(e) += l * d.col(e);
+  }
+  *pressure_Pa += l / T(dt * dt);
+  return true;
+}
+
+// Applies every constraint. Returns false (with *error) on failure.
+template <typename T>
+bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const ParallelOptions& par, int max_sweeps,
+                        StepWorkspace<T>* ws, std::string* error) {
+  for (const ImposedDisplacement& d : model->imposed_displacements) {
+    const double s = d.factor(t_end_s);
+    for (Index e : d.elements)
+      model->x.col(e) = (model->x_rest.col(e) + d.displacement_m * s).template cast<T>();
+  }
+  const size_t nc = model->compartments.size();
+  for (size_t c = 0; c < nc; ++c) ws->pressure_Pa[c] = T(0);
+  ws->last_sweeps = 0;
+  if (nc == 0) return true;
+  // One compartment alone is solved exactly by one projection; coupled ones
+  // are swept until all residuals are within tolerance.
+  for (int sweep = 0; sweep < max_sweeps; ++sweep) {
+    ws->last_sweeps = sweep + 1;
+    for (size_t c = 0; c < nc; ++c) {
+      if (!ProjectCompartment(model, model->compartments[c], dt, par, ws, &ws->pressure_Pa[c], error))
+        return false;
+    }
+    if (nc == 1) {
+      ws->residual_m3[0] = 0.0;  // exact up to round-off; measured by the monitors
+      return true;
+    }
+    bool all_within = true;
+    for (size_t c = 0; c < nc; ++c) {
+      const Compartment<T>& comp = model->compartments[c];
+      ws->residual_m3[c] = ValueOf(CompartmentVolume(model->x, comp, par, &ws->block_sums) -
+                                   comp.target_volume_m3);
+      if (std::abs(ws->residual_m3[c]) > comp.tolerance_m3) all_within = false;
+    }
+    if (all_within) return true;
+  }
+  if (error) {
+    *error = "coupled constraints did not converge in " + std::to_string(max_sweeps) + " sweeps";
+  }
+  return false;
+}
+
+}  // namespace respira::sim

@@ -1,0 +1,52 @@
+#pragma once
+// Scratch state of the step, sized once by Simulator so that stepping does not
+// allocate. Not part of the model: it can be rebuilt from it at any time.
+#include <array>
+#include <vector>
+
+#include "respira/sim/model.h"
+
+namespace respira::sim {
+
+// How the per-element loops are parallelised. Loops shorter than min_items
+// run serially: below it the thread start-up costs more than it saves.
+struct ParallelOptions {
+  int threads = 1;
+  int min_items = 2048;
+};
+// Fixed block size for parallel sums: partial sums over fixed blocks, then a
+// serial sum over blocks, so that results do not depend on the thread count.
+constexpr int kReductionBlock = 1024;
+// Largest ring (valence) the shape memory supports without allocation.
+constexpr int kMaxRing = 32;
+
+template <typename T>
+struct StepWorkspace {
+  Matrix3X<T> force;             // N, per element
+  Matrix3X<T> x_previous;        // positions at the start of the step
+  Matrix3X<T> x_unconstrained;   // after integration, before projection
+  Matrix3X<T> acceleration_previous;  // velocity Verlet only
+  bool first_step = true;
+  std::vector<uint8_t> pinned;   // fixed or imposed: infinite mass for projections
+  std::vector<uint8_t> imposed;  // element has an imposed displacement
+  std::vector<T> inverse_mass;   // 0 for pinned elements
+  // Shape memory buffers, per region: self residual forces (3 by nodes) and
+  // reaction forces per ring entry (3 by total ring length).
+  std::vector<Matrix3X<T>> memory_self;
+  std::vector<Matrix3X<T>> memory_ring;
+  // Compartment buffers: corner gradients (3 by 3F), per-element direction d.
+  Matrix3X<T> corner_gradient;
+  Matrix3X<T> direction;         // 3 by #elements
+  std::vector<T> block_sums;
+  std::vector<std::array<T, 4>> block_cubic;
+  // Outputs of the last projection, per compartment.
+  std::vector<T> pressure_Pa;
+  std::vector<double> residual_m3;
+  int last_sweeps = 0;
+  // Shortest rest edge incident to each element (m), for the stability guard.
+  std::vector<double> shortest_edge_m;
+  // Region of each element (first one), for messages.
+  std::vector<int> region_of_element;
+};
+
+}  // namespace respira::sim

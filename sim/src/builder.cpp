@@ -1,0 +1,355 @@
+#include "respira/sim/builder.h"
+
+#include <cmath>
+#include <map>
+#include <tuple>
+#include <sstream>
+#include <unordered_map>
+
+#include "respira/sim/shape_memory.h"
+#include "respira/sim/step/workspace.h"
+#include "respira/sim/volume.h"
+
+namespace respira::sim {
+
+namespace {
+
+std::string Where(const std::string& region) { return "region '" + region + "': "; }
+
+// Contour gather structure (see Compartment): distinct vertices and, for each,
+// the face corners it owns, in increasing corner order.
+void BuildContourIndex(const Triangles& F, std::vector<Index>* vertices, std::vector<int32_t>* offset,
+                       std::vector<int32_t>* corner) {
+  std::map<Index, std::vector<int32_t>> by_vertex;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) by_vertex[F(f, k)].push_back(static_cast<int32_t>(3 * f + k));
+  vertices->clear();
+  offset->assign(1, 0);
+  corner->clear();
+  for (const auto& [v, corners] : by_vertex) {
+    vertices->push_back(v);
+    corner->insert(corner->end(), corners.begin(), corners.end());
+    offset->push_back(static_cast<int32_t>(corner->size()));
+  }
+}
+
+}  // namespace
+
+Index ModelBuilder::FindOrAddElement(const Eigen::Vector3d& p, double tol) {
+  // Linear scan is quadratic; a hash of quantised positions keeps it linear.
+  // The grid cell is the tolerance, and the 27 neighbouring cells are checked.
+  if (tol > 0) {
+    const auto key = [&](const Eigen::Vector3d& q, int dx, int dy, int dz) {
+      return std::make_tuple(static_cast<long long>(std::floor(q.x() / tol)) + dx,
+                             static_cast<long long>(std::floor(q.y() / tol)) + dy,
+                             static_cast<long long>(std::floor(q.z() / tol)) + dz);
+    };
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = grid_.find(key(p, dx, dy, dz));
+          if (it == grid_.end()) continue;
+          for (Index e : it->second)
+            if ((positions_[e] - p).norm() <= tol) return e;
+        }
+    const Index id = static_cast<Index>(positions_.size());
+    positions_.push_back(p);
+    grid_[key(p, 0, 0, 0)].push_back(id);
+    return id;
+  }
+  positions_.push_back(p);
+  return static_cast<Index>(positions_.size()) - 1;
+}
+
+int ModelBuilder::AddRegion(const std::string& name, const Eigen::MatrixX3d& V, const MatrixX3i& F,
+                            const RegionParameters& params) {
+  if (name.empty()) throw ModelError("a region needs a name");
+  for (const auto& r : regions_)
+    if (r.name == name) throw ModelError(Where(name) + "a region of that name already exists");
+  if (V.rows() == 0) throw ModelError(Where(name) + "the mesh has no vertices");
+  if (!V.allFinite()) throw ModelError(Where(name) + "the mesh has non-finite vertex coordinates");
+  if (!(params.mass_kg > 0) || !std::isfinite(params.mass_kg))
+    throw ModelError(Where(name) + "mass_kg must be positive and finite");
+  if (!(params.k_elasticity_N_per_m >= 0) || !std::isfinite(params.k_elasticity_N_per_m))
+    throw ModelError(Where(name) + "k_elasticity_N_per_m must be >= 0 and finite");
+  if (!(params.damping_N_s_per_m >= 0) || !std::isfinite(params.damping_N_s_per_m))
+    throw ModelError(Where(name) + "damping_N_s_per_m must be >= 0 and finite");
+  if (params.kind == RegionKind::kRigid || params.kind == RegionKind::kLayer)
+    throw ModelError(Where(name) + "region kind '" + RegionKindToString(params.kind) +
+                     "' is not available yet (elastic and muscular are)");
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) < 0 || F(f, k) >= V.rows()) {
+        std::ostringstream s;
+        s << "triangle " << f << " refers to vertex " << F(f, k) << ", but the mesh has " << V.rows()
+          << " vertices";
+        throw ModelError(Where(name) + s.str());
+      }
+  const SurfaceTopology topo = AnalyzeSurface(F, static_cast<int>(V.rows()));
+  if (topo.degenerate_triangles > 0)
+    throw ModelError(Where(name) + std::to_string(topo.degenerate_triangles) +
+                     " triangle(s) repeat a vertex");
+  if (params.require_closed && !topo.closed) {
+    std::ostringstream s;
+    s << "a closed surface is required, but the mesh has " << topo.boundary_edges << " boundary edge(s) and "
+      << topo.non_manifold_edges << " non-manifold edge(s)";
+    throw ModelError(Where(name) + s.str());
+  }
+  if (!topo.edge_manifold)
+    throw ModelError(Where(name) + std::to_string(topo.non_manifold_edges) +
+                     " edge(s) are shared by more than two triangles (non-manifold)");
+  if (!topo.oriented)
+    throw ModelError(Where(name) + "triangles are not consistently oriented");
+  PendingRegion r;
+  r.name = name;
+  r.params = params;
+  r.F_local = F;
+  r.elements.resize(static_cast<size_t>(V.rows()));
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    r.elements[i] = FindOrAddElement(V.row(i).transpose(), params.share_tolerance_m);
+  regions_.push_back(std::move(r));
+  return static_cast<int>(regions_.size()) - 1;
+}
+
+int ModelBuilder::AddCompartment(const std::string& name, const std::vector<std::string>& regions,
+                                 double tolerance_relative) {
+  if (regions.empty()) throw ModelError("compartment '" + name + "': no regions given");
+  if (!(tolerance_relative > 0)) throw ModelError("compartment '" + name + "': tolerance must be positive");
+  compartments_.push_back({name, regions, tolerance_relative});
+  return static_cast<int>(compartments_.size()) - 1;
+}
+
+void ModelBuilder::Fix(const std::vector<Index>& elements) {
+  fixed_.insert(fixed_.end(), elements.begin(), elements.end());
+}
+void ModelBuilder::AddLocalForce(LocalForce f) { local_forces_.push_back(std::move(f)); }
+void ModelBuilder::AddPressureLoad(const std::string& name, const std::string& region, double pressure_Pa,
+                                   PiecewiseLinear factor) {
+  PressureLoad p;
+  p.name = name;
+  p.pressure_Pa = pressure_Pa;
+  p.factor = std::move(factor);
+  pressure_loads_.emplace_back(region, std::move(p));
+}
+void ModelBuilder::AddActuator(LinearActuator<double> a) { actuators_.push_back(std::move(a)); }
+void ModelBuilder::AddImposedDisplacement(ImposedDisplacement d) { imposed_.push_back(std::move(d)); }
+void ModelBuilder::Track(const std::string& name, Index element) { tracked_.push_back({name, element}); }
+
+ShapeMemory<double> BuildShapeMemory(const std::string& region_name, const std::vector<Index>& elements,
+                                     const Triangles& F, const Matrix3X<double>& X,
+                                     double k_elasticity_N_per_m) {
+  ShapeMemory<double> sm;
+  sm.k_elasticity_N_per_m = k_elasticity_N_per_m;
+  const int nodes = static_cast<int>(elements.size());
+  std::unordered_map<Index, int> local;
+  for (int l = 0; l < nodes; ++l) local.emplace(elements[l], l);
+  // For every node, the directed ring edges a -> b of its incident faces
+  // (face (i, a, b) counter-clockwise).
+  std::vector<std::vector<std::pair<Index, Index>>> fan(nodes);
+  std::map<std::pair<Index, Index>, Index> opposite;  // directed edge (a, b) -> third vertex
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Index i = F(f, k), a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);
+      fan[local.at(i)].emplace_back(a, b);
+      opposite[{a, b}] = i;
+    }
+  sm.ring_offset.assign(1, 0);
+  for (int l = 0; l < nodes; ++l) {
+    const Index node = elements[l];
+    auto& edges = fan[l];
+    if (edges.empty())
+      throw ModelError(Where(region_name) + "element " + std::to_string(node) + " belongs to no triangle");
+    // Start at a boundary neighbour (one that is never an edge's end) if any.
+    std::map<Index, Index> next;
+    std::map<Index, int> is_end;
+    for (const auto& [a, b] : edges) {
+      if (!next.emplace(a, b).second)
+        throw ModelError(Where(region_name) + "element " + std::to_string(node) +
+                         " has a non-manifold neighbourhood");
+      is_end[b] += 1;
+    }
+    Index start = edges.front().first;
+    bool closed = true;
+    for (const auto& [a, b] : edges)
+      if (!is_end.count(a)) {
+        start = a;
+        closed = false;
+      }
+    std::vector<Index> ring{start};
+    Index cur = start;
+    while (true) {
+      auto it = next.find(cur);
+      if (it == next.end()) break;
+      cur = it->second;
+      if (cur == start) break;
+      ring.push_back(cur);
+      if (ring.size() > edges.size() + 1) break;
+    }
+    const size_t expected = closed ? edges.size() : edges.size() + 1;
+    if (ring.size() != expected)
+      throw ModelError(Where(region_name) + "element " + std::to_string(node) +
+                       " joins two separate fans of triangles (non-manifold vertex)");
+    if (!closed && ring.size() == 2) {
+      // A corner with one triangle: complete the fan with the vertex across.
+      auto it = opposite.find({ring[1], ring[0]});
+      if (it == opposite.end())
+        throw ModelError(Where(region_name) + "element " + std::to_string(node) +
+                         " has only two neighbours and no triangle beyond them: its shape cannot be memorised");
+      ring.insert(ring.begin() + 1, it->second);
+    }
+    if (static_cast<int>(ring.size()) > kMaxRing)
+      throw ModelError(Where(region_name) + "element " + std::to_string(node) + " has " +
+                       std::to_string(ring.size()) + " neighbours; at most " + std::to_string(kMaxRing) +
+                       " are supported");
+    Eigen::Matrix3Xd Q(3, static_cast<Eigen::Index>(ring.size()));
+    for (size_t k = 0; k < ring.size(); ++k) Q.col(k) = X.col(ring[k]);
+    // Degenerate rings (collinear neighbours) would give NaN targets.
+    const Eigen::Vector3d c = Q.rowwise().mean();
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    const int n = static_cast<int>(ring.size());
+    for (int k = 0; k < (closed ? n : n - 1); ++k) m += (Q.col(k) - c).cross(Q.col((k + 1) % n) - c);
+    const double scale = (Q.colwise() - c).squaredNorm() / n;
+    if (!(m.norm() > 1e-10 * scale))
+      throw ModelError(Where(region_name) + "element " + std::to_string(node) +
+                       " has a degenerate (flat or collinear) ring of neighbours");
+    const ShapeMemoryCoordinates abg = ComputeShapeMemoryCoordinates(X.col(node), Q, closed);
+    sm.ring.insert(sm.ring.end(), ring.begin(), ring.end());
+    sm.ring_offset.push_back(static_cast<int32_t>(sm.ring.size()));
+    sm.ring_closed.push_back(closed ? 1 : 0);
+    sm.alpha_m.push_back(abg.alpha_m);
+    sm.beta_m.push_back(abg.beta_m);
+    sm.gamma_m.push_back(abg.gamma_m);
+  }
+  // Reaction gather: ring slot s (holding a force on ring[s]) goes to the
+  // local node of ring[s]; slots are listed in increasing order.
+  std::vector<std::vector<int32_t>> incoming(nodes);
+  for (size_t s = 0; s < sm.ring.size(); ++s) {
+    auto it = local.find(sm.ring[s]);
+    if (it == local.end())
+      throw ModelError(Where(region_name) + "a ring refers to an element outside the region");
+    incoming[it->second].push_back(static_cast<int32_t>(s));
+  }
+  sm.in_offset.assign(1, 0);
+  for (int l = 0; l < nodes; ++l) {
+    sm.in_slot.insert(sm.in_slot.end(), incoming[l].begin(), incoming[l].end());
+    sm.in_offset.push_back(static_cast<int32_t>(sm.in_slot.size()));
+  }
+  return sm;
+}
+
+Model<double> ModelBuilder::Build() const {
+  Model<double> m;
+  const Index n = num_elements();
+  if (n == 0) throw ModelError("the model has no elements");
+  m.x.resize(3, n);
+  for (Index i = 0; i < n; ++i) m.x.col(i) = positions_[i];
+  m.v.setZero(3, n);
+  m.x_rest = m.x;
+  m.mass_kg.assign(n, 0.0);
+  m.damping_N_s_per_m.assign(n, 0.0);
+  m.fixed.assign(n, 0);
+  m.gravity_m_per_s2 = gravity_;
+  for (const PendingRegion& pr : regions_) {
+    Region<double> r;
+    r.name = pr.name;
+    r.kind = pr.params.kind;
+    // Distinct elements, in first-use order (a mesh may repeat a position).
+    std::vector<uint8_t> seen(n, 0);
+    for (Index e : pr.elements)
+      if (!seen[e]) {
+        seen[e] = 1;
+        r.elements.push_back(e);
+      }
+    r.triangles.resize(pr.F_local.rows(), 3);
+    for (Eigen::Index f = 0; f < pr.F_local.rows(); ++f)
+      for (int k = 0; k < 3; ++k) r.triangles(f, k) = pr.elements[pr.F_local(f, k)];
+    MatrixX3i Fg = r.triangles.cast<int>();
+    const SurfaceTopology topo = AnalyzeSurface(Fg, n);
+    if (topo.degenerate_triangles > 0)
+      throw ModelError(Where(r.name) + "merging coincident vertices made triangles degenerate");
+    r.closed = topo.closed && topo.oriented;
+    // Mass spread by lumped area over the region's elements.
+    Eigen::MatrixX3d V = m.x.transpose();
+    const Eigen::VectorXd A = VertexAreas(V, Fg);
+    double total = 0;
+    for (Index e : r.elements) total += A(e);
+    for (Index e : r.elements) {
+      const double share = total > 0 ? A(e) / total : 1.0 / r.elements.size();
+      m.mass_kg[e] += pr.params.mass_kg * share;
+      // Shared elements take the larger medium coefficient of their regions.
+      m.damping_N_s_per_m[e] = std::max(m.damping_N_s_per_m[e], pr.params.damping_N_s_per_m);
+    }
+    if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)
+      r.memory = BuildShapeMemory(r.name, r.elements, r.triangles, m.x, pr.params.k_elasticity_N_per_m);
+    m.regions.push_back(std::move(r));
+  }
+  for (Index e : fixed_) {
+    if (e < 0 || e >= n) throw ModelError("fixed element " + std::to_string(e) + " does not exist");
+    m.fixed[e] = 1;
+  }
+  auto check_elements = [&](const std::string& what, const std::vector<Index>& es) {
+    for (Index e : es)
+      if (e < 0 || e >= n) throw ModelError(what + ": element " + std::to_string(e) + " does not exist");
+  };
+  std::string error;
+  for (const LocalForce& f : local_forces_) {
+    check_elements("local force '" + f.name + "'", f.elements);
+    if (!f.force_N.allFinite()) throw ModelError("local force '" + f.name + "': force_N is not finite");
+    if (!f.factor.IsValid(&error)) throw ModelError("local force '" + f.name + "': " + error);
+    m.local_forces.push_back(f);
+  }
+  for (const auto& [region, load] : pressure_loads_) {
+    const int r = m.FindRegion(region);
+    if (r < 0) throw ModelError("pressure load '" + load.name + "': no region '" + region + "'");
+    if (!m.regions[r].closed)
+      throw ModelError("pressure load '" + load.name + "': region '" + region + "' is not a closed surface");
+    PressureLoad p = load;
+    p.triangles = m.regions[r].triangles;
+    m.pressure_loads.push_back(std::move(p));
+  }
+  for (const auto& a : actuators_) {
+    check_elements("actuator '" + a.name + "'", {a.element});
+    if (a.target_kind == LinearActuator<double>::TargetKind::kElement)
+      check_elements("actuator '" + a.name + "'", {a.target_element});
+    m.actuators.push_back(a);
+  }
+  for (const auto& d : imposed_) {
+    check_elements("imposed displacement '" + d.name + "'", d.elements);
+    if (!d.factor.IsValid(&error)) throw ModelError("imposed displacement '" + d.name + "': " + error);
+    m.imposed_displacements.push_back(d);
+  }
+  for (const auto& t : tracked_) {
+    check_elements("tracked element '" + t.name + "'", {t.element});
+    m.tracked.push_back(t);
+  }
+  for (const PendingCompartment& pc : compartments_) {
+    Compartment<double> c;
+    c.name = pc.name;
+    std::vector<Eigen::Vector3i> tris;
+    for (const std::string& rn : pc.regions) {
+      const int r = m.FindRegion(rn);
+      if (r < 0) throw ModelError("compartment '" + pc.name + "': no region '" + rn + "'");
+      for (Eigen::Index f = 0; f < m.regions[r].triangles.rows(); ++f)
+        tris.push_back(m.regions[r].triangles.row(f).transpose().cast<int>());
+    }
+    c.triangles.resize(static_cast<Eigen::Index>(tris.size()), 3);
+    for (size_t f = 0; f < tris.size(); ++f) c.triangles.row(f) = tris[f].transpose();
+    const SurfaceTopology topo = AnalyzeSurface(c.triangles.cast<int>(), n);
+    if (!topo.closed || !topo.oriented) {
+      std::ostringstream s;
+      s << "compartment '" << pc.name << "': its regions do not form a closed, consistently oriented surface ("
+        << topo.boundary_edges << " boundary edge(s), " << topo.non_manifold_edges << " non-manifold edge(s))";
+      throw ModelError(s.str());
+    }
+    c.target_volume_m3 = SurfaceVolume(m.x, c.triangles);
+    if (!(c.target_volume_m3 > 0))
+      throw ModelError("compartment '" + pc.name +
+                       "': the enclosed volume is not positive (are the triangles oriented inwards?)");
+    c.tolerance_m3 = pc.tolerance_relative * c.target_volume_m3;
+    BuildContourIndex(c.triangles, &c.vertices, &c.corner_offset, &c.corner);
+    m.compartments.push_back(std::move(c));
+  }
+  return m;
+}
+
+}  // namespace respira::sim
