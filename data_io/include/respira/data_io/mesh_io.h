@@ -27,4 +27,17 @@ Mesh ParseMesh(const std::string& bytes, MeshFormat format, const std::string& n
                LengthUnit unit = LengthUnit::kMetre);
 std::string SerializeMesh(const Mesh& mesh, MeshFormat format);
 
+// Short name of a format: "obj", "off", "stl-ascii", "stl-binary",
+// "ply-ascii", "ply-binary", "vtk-legacy", "vtp".
+const char* MeshFormatName(MeshFormat format);
+// The format WriteMesh uses for `path`, from its extension (case-insensitive):
+// .obj .off .stl (binary) .ply (binary) .vtk .vtp. Throws IoError otherwise.
+MeshFormat MeshFormatForWriting(const std::string& path);
+// The format of a file to read: by extension, and for .stl / .ply by the
+// content (`bytes` = the whole file; ignored for the other extensions). A
+// .stl is binary when its size is exactly 84 + 50 * (its triangle count),
+// else ASCII when it starts with "solid", else binary (so that a binary file
+// whose header starts with "solid" is still read right).
+MeshFormat DetectMeshFormat(const std::string& path, const std::string& bytes);
+
 }  // namespace respira::data_io
