@@ -39,7 +39,8 @@
 // Voxel values: data[i + nx*(j + ny*(k + nz*t))] = raw * scl_slope + scl_inter,
 // computed in double and stored as float. A slope of 0 or a non-finite slope
 // means no scaling (as nibabel); a finite slope with a non-finite intercept is
-// an error. Only 3D and 4D images are supported (dim[5..7] must be 1); 1D and 2D
+// an error. Slope 1 with intercept 0 is skipped as the identity, so float32
+// voxels come through bit-exact (-0.0 and NaN payloads included). Only 3D and 4D images are supported (dim[5..7] must be 1); 1D and 2D
 // images are read with the missing dims as 1.
 #include <array>
 #include <cstddef>
