@@ -76,7 +76,7 @@ int RunImportMri(const ImportMriArgs& a) {
 
   std::vector<std::string> warnings;
   const Volume volume = ReadNifti(a.image, {}, &warnings);
-  for (const auto& w : warnings) std::cerr << "respira: warning: " << a.image << ": " << w << "\n";
+  for (const auto& w : warnings) std::cerr << "respira: warning: " << w << "\n";
   const std::vector<DiaphragmPhase> phases = ExtractDiaphragm(volume, o, a.image);
   for (const auto& ph : phases)
     if (ph.triangles == 0) {
