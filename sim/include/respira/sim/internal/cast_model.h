@@ -4,14 +4,24 @@
 
 namespace respira::sim {
 
+namespace internal {
+template <typename U>
+std::vector<U> CastVector(const std::vector<double>& v) {
+  std::vector<U> out;
+  out.reserve(v.size());
+  for (double x : v) out.push_back(U(x));
+  return out;
+}
+}  // namespace internal
+
 template <typename U>
 Model<U> CastModel(const Model<double>& m) {
   Model<U> out;
   out.x = m.x.template cast<U>();
   out.v = m.v.template cast<U>();
   out.x_rest = m.x_rest;
-  out.mass_kg.assign(m.mass_kg.begin(), m.mass_kg.end());
-  out.damping_N_s_per_m.assign(m.damping_N_s_per_m.begin(), m.damping_N_s_per_m.end());
+  out.mass_kg = internal::CastVector<U>(m.mass_kg);
+  out.damping_N_s_per_m = internal::CastVector<U>(m.damping_N_s_per_m);
   out.fixed = m.fixed;
   for (const auto& r : m.regions) {
     Region<U> q;
@@ -24,9 +34,9 @@ Model<U> CastModel(const Model<double>& m) {
     q.memory.ring_offset = r.memory.ring_offset;
     q.memory.ring = r.memory.ring;
     q.memory.ring_closed = r.memory.ring_closed;
-    q.memory.alpha_m.assign(r.memory.alpha_m.begin(), r.memory.alpha_m.end());
-    q.memory.beta_m.assign(r.memory.beta_m.begin(), r.memory.beta_m.end());
-    q.memory.gamma_m.assign(r.memory.gamma_m.begin(), r.memory.gamma_m.end());
+    q.memory.alpha_m = internal::CastVector<U>(r.memory.alpha_m);
+    q.memory.beta_m = internal::CastVector<U>(r.memory.beta_m);
+    q.memory.gamma_m = internal::CastVector<U>(r.memory.gamma_m);
     q.memory.in_offset = r.memory.in_offset;
     q.memory.in_slot = r.memory.in_slot;
     out.regions.push_back(std::move(q));
@@ -50,7 +60,7 @@ Model<U> CastModel(const Model<double>& m) {
     q.name = a.name;
     q.element = a.element;
     q.k_N_per_m = U(a.k_N_per_m);
-    q.target_kind = a.target_kind;
+    q.target_kind = static_cast<typename LinearActuator<U>::TargetKind>(a.target_kind);
     q.target_point_m = a.target_point_m.template cast<U>();
     q.target_element = a.target_element;
     // A function target written for double cannot be carried over.

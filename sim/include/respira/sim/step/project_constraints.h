@@ -4,7 +4,8 @@
 //
 // - Imposed displacements put their elements at x_rest + d f(t).
 // - Each compartment's volume is restored by moving its free elements along
-//   the mass-weighted volume gradient, dx_i = l grad_i V / m_i (pinned
+//   the mass-weighted volume gradient taken at the start of the step (as in
+//   SHAKE), dx_i = l grad_i V(x_n) / m_i (pinned
 //   elements have infinite mass and do not move). V(x + l d) is a cubic in l,
 //   so one projection is exact and non-iterative: l is the real root of
 //   smallest magnitude of V(l) = V_target (none: the step fails).
@@ -55,11 +56,18 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   Matrix3X<T>& x = model->x;
   const Triangles& F = c.triangles;
   const Eigen::Index nf = F.rows();
-  // grad V at the face corners, then gathered per vertex in a fixed order.
+  // grad V at the start of the step (SHAKE), at the face corners, then
+  // gathered per vertex in a fixed order. Why the start of the step and not
+  // the unconstrained positions: explicit forces (a pressure load, the push
+  // of a neighbour) were evaluated there too, so at equilibrium the
+  // constraint impulse cancels them exactly; with the gradient at the
+  // predicted positions the mismatch acts as a follower load that slowly
+  // pumps energy into tangential modes of a pressurised surface.
+  const Matrix3X<T>& x0 = ws->x_previous;
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
   for (Eigen::Index f = 0; f < nf; ++f) {
     Vec3<T> ga, gb, gc;
-    FaceVolumeGradient<T>(x.col(F(f, 0)), x.col(F(f, 1)), x.col(F(f, 2)), &ga, &gb, &gc);
+    FaceVolumeGradient<T>(x0.col(F(f, 0)), x0.col(F(f, 1)), x0.col(F(f, 2)), &ga, &gb, &gc);
     ws->corner_gradient.col(3 * f) = ga;
     ws->corner_gradient.col(3 * f + 1) = gb;
     ws->corner_gradient.col(3 * f + 2) = gc;
