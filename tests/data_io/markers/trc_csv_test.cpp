@@ -2,6 +2,8 @@
 // through the writers (also of a real C3D recording), and bad input.
 #include <cmath>
 #include <filesystem>
+#include <functional>
+#include <unistd.h>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -14,12 +16,22 @@ namespace rd = respira::data_io;
 
 namespace {
 
-std::string TempPath(const std::string& leaf) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("respira_markers_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / leaf).string();
+std::filesystem::path TempDir() {
+  return std::filesystem::temp_directory_path() / ("respira_markers_" + std::to_string(::getpid()));
 }
+
+std::string TempPath(const std::string& leaf) {
+  std::filesystem::create_directories(TempDir());
+  return (TempDir() / leaf).string();
+}
+
+// Removes the temporary directory when the test ends.
+struct TempCleanup {
+  ~TempCleanup() {
+    std::error_code ec;
+    std::filesystem::remove_all(TempDir(), ec);
+  }
+};
 
 std::string ErrorOf(const std::function<void()>& f) {
   try {
@@ -109,6 +121,7 @@ TEST(TrcRead, BadInputNamesLineAndColumn) {
 }
 
 TEST(TrcWrite, RoundTripInMillimetresAndMetres) {
+  TempCleanup cleanup;
   const rd::MarkerTrajectories m = rd::ParseTrc(kTrc, "walk.trc");
   for (rd::LengthUnit u : {rd::LengthUnit::kMillimetre, rd::LengthUnit::kMetre}) {
     const std::string path = TempPath("rt.trc");
@@ -121,6 +134,7 @@ TEST(TrcWrite, RoundTripInMillimetresAndMetres) {
 }
 
 TEST(TrcWrite, RoundTripOfARealC3dRecording) {
+  TempCleanup cleanup;
   const rd::MarkerTrajectories m =
       rd::ReadC3d(std::string(RESPIRA_TEST_DATA_DIR) + "/c3d/Vicon.c3d").markers;
   const std::string path = TempPath("vicon.trc");
@@ -169,6 +183,7 @@ TEST(MarkerCsvRead, BadInput) {
 }
 
 TEST(MarkerCsvWrite, RoundTripOfARealC3dRecording) {
+  TempCleanup cleanup;
   const rd::MarkerTrajectories m =
       rd::ReadC3d(std::string(RESPIRA_TEST_DATA_DIR) + "/c3d/Qualisys.c3d").markers;
   for (rd::LengthUnit u : {rd::LengthUnit::kMetre, rd::LengthUnit::kMillimetre}) {
