@@ -12,12 +12,14 @@ function(respira_test_folder name folder)
     return()
   endif()
   add_executable(${name} ${_src})
-  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${ARGN} nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     RESPIRA_TEST_DATA_DIR="${RESPIRA_TEST_DATA_DIR}"
-    RESPIRA_BINARY_DIR="${PROJECT_BINARY_DIR}"
-    RESPIRA_CLI="$<TARGET_FILE:respira>")
+    RESPIRA_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(TARGET respira)
+    target_compile_definitions(${name} PRIVATE RESPIRA_CLI="$<TARGET_FILE:respira>")
+  endif()
   respira_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()

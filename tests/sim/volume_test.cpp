@@ -1,6 +1,8 @@
 // Incompressibility by exact projection, and the pressure it reports.
 #include "respira/sim/volume.h"
 
+#include <iostream>
+
 #include <gtest/gtest.h>
 
 #include "sim_test_util.h"
@@ -58,13 +60,16 @@ TEST(Incompressibility, PushedSphereKeepsVolumeEveryStep) {
   spec.incompressible = true;
   spec.damping_N_s_per_m = 0.002;
   Model<double> m = ElasticSphere(spec);
-  // Push a patch around the north pole inwards with a ramp, then release.
+  // The south pole rests on a support (fixed elements); push a patch around
+  // the north pole inwards with a ramp, hold, then release.
+  for (Index i = 0; i < m.num_elements(); ++i)
+    if (m.x(2, i) < -0.045) m.fixed[i] = 1;
   LocalForce push;
   push.name = "push";
   for (Index i = 0; i < m.num_elements(); ++i)
     if (m.x(2, i) > 0.04) push.elements.push_back(i);
   ASSERT_GT(push.elements.size(), 5u);
-  push.force_N = Eigen::Vector3d(0, 0, -0.05);
+  push.force_N = Eigen::Vector3d(0, 0, -0.002);
   push.factor = PiecewiseLinear({{0.0, 0.0}, {0.2, 1.0}, {0.4, 1.0}, {0.5, 0.0}});
   m.local_forces.push_back(push);
   const double v0 = m.compartments[0].target_volume_m3;
@@ -76,6 +81,7 @@ TEST(Incompressibility, PushedSphereKeepsVolumeEveryStep) {
   double worst = 0, max_depth = 0;
   const SimulationSummary summary = s.Run([&](const Simulator<double>& sim) {
     worst = std::max(worst, std::abs(ValueOf(sim.CompartmentVolume(0)) - v0) / v0);
+    // Dent depth: how far the pushed patch is below the rest radius.
     double top = -1;
     for (Index e : push.elements) top = std::max(top, sim.model().x(2, e));
     max_depth = std::max(max_depth, 0.05 - top);
@@ -84,7 +90,9 @@ TEST(Incompressibility, PushedSphereKeepsVolumeEveryStep) {
   ASSERT_TRUE(summary.IsSolutionUsable()) << summary.message;
   EXPECT_EQ(summary.steps, 3000);
   EXPECT_LT(worst, 1e-9);
-  EXPECT_GT(max_depth, 0.002);  // the push really deformed the sphere (m)
+  EXPECT_GT(max_depth, 0.001);  // the push really deformed the sphere (m)
+  EXPECT_LT(max_depth, 0.05);   // ... without pushing the cap through
+  std::cout << "max dent depth " << max_depth << " m, worst relative volume error " << worst << "\n";
 }
 
 TEST(Incompressibility, ReportedPressureEqualsAppliedPressure) {
