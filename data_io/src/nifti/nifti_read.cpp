@@ -23,77 +23,93 @@ namespace respira::data_io {
 namespace nifti_internal {
 
 namespace {
-template <typename T>
-T Load(const uint8_t* p, bool swap) {
-  uint8_t b[sizeof(T)];
-  std::memcpy(b, p, sizeof(T));
-  if (swap)
-    for (size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
+// Unsigned integer of the same size, for byte swapping.
+template <size_t N> struct UInt;
+template <> struct UInt<1> { using T = uint8_t; static T Swap(T v) { return v; } };
+template <> struct UInt<2> { using T = uint16_t; static T Swap(T v) { return __builtin_bswap16(v); } };
+template <> struct UInt<4> { using T = uint32_t; static T Swap(T v) { return __builtin_bswap32(v); } };
+template <> struct UInt<8> { using T = uint64_t; static T Swap(T v) { return __builtin_bswap64(v); } };
+
+template <typename T, bool kSwap>
+inline T Load(const uint8_t* p) {
+  using U = UInt<sizeof(T)>;
+  typename U::T u;
+  std::memcpy(&u, p, sizeof(T));
+  if (kSwap) u = U::Swap(u);
   T v;
-  std::memcpy(&v, b, sizeof(T));
+  std::memcpy(&v, &u, sizeof(T));
   return v;
 }
 
-template <typename T>
-void DecodeAs(const uint8_t* src, size_t count, bool swap, bool scale, double slope, double inter, float* out,
+// The byte order is a template parameter so that the inner loop has no
+// branch on it and vectorises; NaN is detected as v != v.
+template <typename T, bool kSwap>
+void DecodeAs(const uint8_t* src, size_t count, bool scale, double slope, double inter, float* out,
               double* sum, int64_t* nan_count) {
   double s = 0.0;
   int64_t nans = 0;
   for (size_t i = 0; i < count; ++i) {
-    double v = static_cast<double>(Load<T>(src + i * sizeof(T), swap));
+    double v = static_cast<double>(Load<T, kSwap>(src + i * sizeof(T)));
     if (scale) v = v * slope + inter;
     out[i] = static_cast<float>(v);
-    if (std::isnan(v))
-      ++nans;
-    else
-      s += v;
+    const bool nan = v != v;
+    nans += nan;
+    s += nan ? 0.0 : v;
   }
   *sum += s;
   *nan_count += nans;
 }
 
 // float32 without scaling is copied bit for bit (NaN payloads included).
-void DecodeFloat32Exact(const uint8_t* src, size_t count, bool swap, float* out, double* sum,
-                        int64_t* nan_count) {
+template <bool kSwap>
+void DecodeFloat32Exact(const uint8_t* src, size_t count, float* out, double* sum, int64_t* nan_count) {
   double s = 0.0;
   int64_t nans = 0;
   for (size_t i = 0; i < count; ++i) {
-    const float v = Load<float>(src + 4 * i, swap);
+    const float v = Load<float, kSwap>(src + 4 * i);
     out[i] = v;
-    if (std::isnan(v))
-      ++nans;
-    else
-      s += static_cast<double>(v);
+    const bool nan = v != v;
+    nans += nan;
+    s += nan ? 0.0 : static_cast<double>(v);
   }
   *sum += s;
   *nan_count += nans;
+}
+
+template <bool kSwap>
+void DecodeVoxelsOrder(const uint8_t* src, size_t count, const NiftiHeaderInfo& h, float* out, double* sum,
+                       int64_t* nan_count) {
+  const bool sc = h.scaling_applied;
+  const double m = h.scl_slope, b = h.scl_inter;
+  switch (h.datatype) {
+    case 2: DecodeAs<uint8_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 256: DecodeAs<int8_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 4: DecodeAs<int16_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 512: DecodeAs<uint16_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 8: DecodeAs<int32_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 768: DecodeAs<uint32_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 1024: DecodeAs<int64_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 1280: DecodeAs<uint64_t, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    case 16:
+      if (sc)
+        DecodeAs<float, kSwap>(src, count, sc, m, b, out, sum, nan_count);
+      else
+        DecodeFloat32Exact<kSwap>(src, count, out, sum, nan_count);
+      break;
+    case 64: DecodeAs<double, kSwap>(src, count, sc, m, b, out, sum, nan_count); break;
+    default:
+      // ParseNiftiHeader rejects every other code before we get here.
+      throw IoError("", "datatype", "internal: no decoder for code " + std::to_string(h.datatype));
+  }
 }
 }  // namespace
 
 void DecodeVoxels(const uint8_t* src, size_t count, const NiftiHeaderInfo& h, bool swap, float* out,
                   double* sum, int64_t* nan_count) {
-  const bool sc = h.scaling_applied;
-  const double m = h.scl_slope, b = h.scl_inter;
-  switch (h.datatype) {
-    case 2: DecodeAs<uint8_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 256: DecodeAs<int8_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 4: DecodeAs<int16_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 512: DecodeAs<uint16_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 8: DecodeAs<int32_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 768: DecodeAs<uint32_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 1024: DecodeAs<int64_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 1280: DecodeAs<uint64_t>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    case 16:
-      if (sc)
-        DecodeAs<float>(src, count, swap, sc, m, b, out, sum, nan_count);
-      else
-        DecodeFloat32Exact(src, count, swap, out, sum, nan_count);
-      break;
-    case 64: DecodeAs<double>(src, count, swap, sc, m, b, out, sum, nan_count); break;
-    default:
-      // ParseNiftiHeader rejects every other code before we get here.
-      throw IoError("", "datatype", "internal: no decoder for code " + std::to_string(h.datatype));
-  }
+  if (swap)
+    DecodeVoxelsOrder<true>(src, count, h, out, sum, nan_count);
+  else
+    DecodeVoxelsOrder<false>(src, count, h, out, sum, nan_count);
 }
 
 }  // namespace nifti_internal
@@ -107,16 +123,16 @@ class ByteSource {
  public:
   virtual ~ByteSource() = default;
   virtual size_t Read(uint8_t* buf, size_t n) = 0;
-  // Whether the total length is known and was checked against the header (so
-  // the voxel buffer may be allocated in one go).
-  virtual bool LengthChecked() const { return false; }
 };
 
 class ZnzSource : public ByteSource {
  public:
-  ZnzSource(const std::string& path, bool gz, bool length_checked) : path_(path), checked_(length_checked) {
+  ZnzSource(const std::string& path, bool gz) : path_(path) {
     fp_ = znzopen(path.c_str(), "rb", gz ? 1 : 0);
     if (znz_isnull(fp_)) throw IoError(path, "", std::string("cannot open: ") + std::strerror(errno));
+    // zlib's default 8 KiB input buffer makes inflate call read(2) far too
+    // often; 256 KiB is what gzip-heavy readers use.
+    if (fp_->zfptr != nullptr) gzbuffer(fp_->zfptr, 1u << 18);
   }
   ~ZnzSource() override {
     if (!znz_isnull(fp_)) znzclose(fp_);
@@ -139,11 +155,9 @@ class ZnzSource : public ByteSource {
     total_ += done;
     return done;
   }
-  bool LengthChecked() const override { return checked_; }
 
  private:
   std::string path_;
-  bool checked_;
   uint64_t total_ = 0;
   znzFile fp_ = nullptr;
 };
@@ -157,7 +171,6 @@ class MemorySource : public ByteSource {
     pos_ += k;
     return k;
   }
-  bool LengthChecked() const override { return true; }
 
  private:
   const uint8_t* p_;
@@ -278,7 +291,6 @@ std::string FirstExisting(const std::vector<std::string>& candidates) {
   return {};
 }
 
-size_t ReadUpTo(ByteSource& src, uint8_t* buf, size_t n) { return src.Read(buf, n); }
 
 // Reads exactly the header: 348 bytes, or 540 when sizeof_hdr (either byte
 // order) says NIfTI-2, so that the stream stops where extensions/data begin.
@@ -306,26 +318,44 @@ void Skip(ByteSource& src, uint64_t n, const std::string& name, uint64_t offset)
   }
 }
 
-// Reads h.data_bytes bytes of voxels from `src` into the result.
+// deflate cannot expand its input more than 1032-fold (a 258-byte match costs
+// at least 2 bits), so a gzip stream of n bytes never inflates to more than
+// about 1032 n. A header claiming more than that is forged or belongs to
+// another file; it is rejected before anything is reserved.
+void CheckDeflateBound(uint64_t compressed_bytes, const NiftiHeaderInfo& h, const std::string& name) {
+  const uint64_t need = static_cast<uint64_t>(h.vox_offset) + h.data_bytes;
+  const long double bound = 1040.0L * static_cast<long double>(compressed_bytes) + 65536.0L;
+  if (static_cast<long double>(need) > bound)
+    throw IoError(name, "dim",
+                  "the header needs " + std::to_string(need) + " uncompressed bytes, but a gzip stream of " +
+                      std::to_string(compressed_bytes) +
+                      " bytes cannot inflate to more than about 1032 times its size: truncated or forged file");
+}
+
+// Reads h.data_bytes bytes of voxels from `src` into the result. Capacity for
+// the validated voxel count is reserved up front (address space only); pages
+// are touched, i.e. memory actually used, only as decoded data arrives, so a
+// short or forged stream costs what it delivers.
 void ReadVoxels(ByteSource& src, const NiftiHeaderInfo& h, const std::string& name, NiftiReadResult* out) {
   const uint64_t nvox = static_cast<uint64_t>(h.VoxelCount());
   const size_t bpv = static_cast<size_t>(h.bytes_per_voxel);
   const bool swap = (h.byte_order == NiftiByteOrder::kLittleEndian) != HostIsLittleEndian();
   std::vector<float>& data = out->volume.data;
-  if (src.LengthChecked()) {
-    data.resize(static_cast<size_t>(nvox));
-  } else {
-    // Grow with what arrives: a forged stream cannot make us allocate more
-    // than twice what it actually delivers, nor more than the validated size.
-    data.reserve(static_cast<size_t>(std::min<uint64_t>(nvox, uint64_t(1) << 20)));
+  data.clear();
+  try {
+    data.reserve(static_cast<size_t>(nvox));
+  } catch (const std::exception&) {
+    throw IoError(name, "data", "cannot allocate " + std::to_string(nvox * 4) + " bytes for the voxels");
   }
   constexpr size_t kChunkBytes = size_t(1) << 20;  // a multiple of every voxel size
-  std::vector<uint8_t> buf(std::min<uint64_t>(kChunkBytes, h.data_bytes));
+  const size_t chunk_vox = static_cast<size_t>(std::min<uint64_t>(nvox, kChunkBytes / bpv));
+  std::vector<uint8_t> buf(chunk_vox * bpv);
+  std::vector<float> decoded(chunk_vox);
   uint64_t done_vox = 0;
   while (done_vox < nvox) {
-    const size_t want_vox = static_cast<size_t>(std::min<uint64_t>(nvox - done_vox, kChunkBytes / bpv));
+    const size_t want_vox = static_cast<size_t>(std::min<uint64_t>(nvox - done_vox, chunk_vox));
     const size_t want = want_vox * bpv;
-    const size_t got = ReadUpTo(src, buf.data(), want);
+    const size_t got = src.Read(buf.data(), want);
     if (got < want)
       throw IoError(name, "data",
                     "truncated: the header needs " + std::to_string(h.data_bytes) + " bytes of voxels from byte " +
@@ -333,13 +363,8 @@ void ReadVoxels(ByteSource& src, const NiftiHeaderInfo& h, const std::string& na
                         std::to_string(done_vox * bpv + got) + " (expected " +
                         std::to_string(static_cast<uint64_t>(h.vox_offset) + h.data_bytes) +
                         " bytes in all, uncompressed)");
-    if (!src.LengthChecked()) {
-      const size_t need = static_cast<size_t>(done_vox + want_vox);
-      if (need > data.capacity())
-        data.reserve(static_cast<size_t>(std::min<uint64_t>(nvox, std::max<uint64_t>(need, 2 * data.capacity()))));
-      data.resize(need);
-    }
-    DecodeVoxels(buf.data(), want_vox, h, swap, data.data() + done_vox, &out->scaled_sum, &out->nan_count);
+    DecodeVoxels(buf.data(), want_vox, h, swap, decoded.data(), &out->scaled_sum, &out->nan_count);
+    data.insert(data.end(), decoded.begin(), decoded.begin() + static_cast<std::ptrdiff_t>(want_vox));
     done_vox += want_vox;
   }
 }
@@ -372,7 +397,7 @@ Located LocateAndParse(const std::string& path, const NiftiReadOptions& options,
   }
   const bool hdr_gz = IsGzipFile(header_path);
   const uint64_t hdr_file_size = FileSize(header_path);
-  auto src = std::make_unique<ZnzSource>(header_path, hdr_gz, !hdr_gz);
+  auto src = std::make_unique<ZnzSource>(header_path, hdr_gz);
   uint8_t hb[kNifti2HeaderBytes];
   const size_t got = ReadHeaderBytes(*src, hb);
   Located loc;
@@ -396,8 +421,11 @@ Located LocateAndParse(const std::string& path, const NiftiReadOptions& options,
     loc.data_path = img;
     loc.data_gz = IsGzipFile(img);
   }
+  // Compressed data: within deflate's reach of the compressed size.
   // Uncompressed data: the file must hold vox_offset + data bytes.
-  if (!loc.data_gz) {
+  if (loc.data_gz) {
+    CheckDeflateBound(h.single_file ? hdr_file_size : FileSize(loc.data_path), h, loc.data_path);
+  } else {
     const uint64_t size = h.single_file ? hdr_file_size : FileSize(loc.data_path);
     const uint64_t need = static_cast<uint64_t>(h.vox_offset) + h.data_bytes;
     if (size < need)
@@ -435,7 +463,7 @@ NiftiReadResult ReadNiftiWithInfo(const std::string& path, const NiftiReadOption
   if (h.single_file) {
     consumed = loc.consumed;
   } else {
-    stream = std::make_unique<ZnzSource>(loc.data_path, loc.data_gz, !loc.data_gz);
+    stream = std::make_unique<ZnzSource>(loc.data_path, loc.data_gz);
   }
   const uint64_t offset = static_cast<uint64_t>(h.vox_offset);
   Skip(*stream, offset - consumed, loc.data_path, offset);
@@ -469,6 +497,7 @@ NiftiReadResult ReadNiftiFromMemory(const uint8_t* bytes, size_t size, const std
                   "truncated: the header needs " + std::to_string(static_cast<uint64_t>(h.vox_offset) + h.data_bytes) +
                       " bytes (vox_offset " + std::to_string(h.vox_offset) + " + " + std::to_string(h.data_bytes) +
                       " bytes of voxels), the input has " + std::to_string(size));
+  if (gz) CheckDeflateBound(size, h, name);
   r.warnings = h.warnings;
   FillVolume(h, &r.volume);
   if (!options.read_data) return r;

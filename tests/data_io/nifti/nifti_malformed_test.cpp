@@ -371,9 +371,11 @@ TEST(NiftiMalformed, SizeCapRejectsForgedHeaderBeforeAllocation) {
   ExpectIoError([&] { rd::ParseNiftiHeader(o.data(), o.size(), "o.nii"); }, {"overflows"});
 }
 
-// Under a (huge) cap the gzip stream is the bound: a .nii.gz claiming 10^12
-// uint8 voxels that holds 1 MiB fails as truncated, without reserving 4 TB.
-TEST(NiftiMalformed, ForgedGzipGrowsOnlyWithTheDataThatArrives) {
+// Under a (huge) cap the gzip stream is the bound. A .nii.gz claiming 10^12
+// voxels that deflate could not have produced from its size is rejected at
+// once; one whose claim is plausible for its size (1 MiB of incompressible
+// bytes claiming 250 MB) fails as truncated when the stream ends.
+TEST(NiftiMalformed, ForgedGzipIsBoundedByTheStream) {
   Spec s;
   s.version = 2;
   s.datatype = 2;
@@ -383,9 +385,23 @@ TEST(NiftiMalformed, ForgedGzipGrowsOnlyWithTheDataThatArrives) {
   WriteGz(gz, BuildFile(s, std::vector<uint8_t>(1 << 20, 7)));
   rd::NiftiReadOptions huge;
   huge.max_bytes = uint64_t(1) << 43;
-  ExpectIoError([&] { rd::ReadNifti(gz, huge); }, {"forged-big.nii.gz", "truncated", "1048576"});
+  ExpectIoError([&] { rd::ReadNifti(gz, huge); }, {"forged-big.nii.gz", "dim", "cannot inflate"});
+  ExpectIoError([&] { rd::ReadNiftiHeader(gz, huge); }, {"cannot inflate"});
   const std::vector<uint8_t> mem = ReadBytes(gz);
-  ExpectIoError([&] { rd::ReadNiftiFromMemory(mem.data(), mem.size(), "m.nii.gz", huge); }, {"truncated"});
+  ExpectIoError([&] { rd::ReadNiftiFromMemory(mem.data(), mem.size(), "m.nii.gz", huge); }, {"cannot inflate"});
+
+  s.dim = {3, 1000, 1000, 250, 1, 1, 1, 1};
+  std::vector<uint8_t> noise(1 << 20);
+  uint32_t x = 12345;
+  for (auto& b : noise) {
+    x = x * 1664525u + 1013904223u;
+    b = static_cast<uint8_t>(x >> 24);
+  }
+  const std::string gz2 = TempPath("forged-plausible.nii.gz");
+  WriteGz(gz2, BuildFile(s, noise));
+  ExpectIoError([&] { rd::ReadNifti(gz2, huge); }, {"forged-plausible.nii.gz", "truncated", "1048576"});
+  const std::vector<uint8_t> mem2 = ReadBytes(gz2);
+  ExpectIoError([&] { rd::ReadNiftiFromMemory(mem2.data(), mem2.size(), "m.nii.gz", huge); }, {"truncated"});
 }
 
 TEST(NiftiMalformed, TruncatedFiles) {

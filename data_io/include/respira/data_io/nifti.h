@@ -8,10 +8,13 @@
 // magic, dim[0] in 1..7, every used dim >= 1, no overflow in the voxel count,
 // the datatype and its bitpix, vox_offset, finite pixdim/scaling and a finite,
 // non-singular affine, and the data size against NiftiReadOptions::max_bytes.
-// An uncompressed file must hold vox_offset + data bytes; a gzip stream is
-// inflated chunk by chunk and the voxel buffer grows with what actually
-// arrives, never beyond the validated size, so a forged .nii.gz claiming 10^12
-// voxels fails before any large allocation. nifticlib's znzlib does the file
+// An uncompressed file must hold vox_offset + data bytes. A gzip file cannot
+// be bounded exactly by its size, but deflate never expands more than 1032:1,
+// so a claim beyond ~1032 x the compressed size is rejected outright (a forged
+// .nii.gz claiming 10^12 voxels fails before any allocation); otherwise the
+// stream is inflated chunk by chunk into a buffer whose capacity is reserved
+// for the validated size but whose memory is touched only as data arrives, and
+// a short stream is an error naming how much arrived. nifticlib's znzlib does the file
 // I/O (plain and gzip); its own header reader is never used on untrusted input.
 // Bad input throws IoError naming the file, the header field and the problem.
 //
