@@ -3,6 +3,7 @@
 #include "respira/data_io/diaphragm.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <set>
@@ -72,8 +73,143 @@ Mesh LargestComponent(const Mesh& m) {
   return SubMesh(m, keep);
 }
 
+// Cleans the triangle selection of the dome on the closed abdominal surface
+// (candidates: the triangles that take part, here all; sel: selected at start). The per-triangle
+// test flickers along the rim, where the walk to the lung is about max_gap,
+// which leaves spikes, notches, stray triangles and "bow-tie" vertices
+// (selected triangles meeting at a vertex only). Steps, all deterministic:
+//   1. two majority passes over edge neighbours: a candidate with >= 2 of its 3
+//      neighbours selected is selected, one with <= 1 is not;
+//   2. holes (pieces of unselected candidates enclosed by selected ones)
+//      smaller than min_area_m2 are filled;
+//   3. at every vertex whose selected triangles form several fans (groups
+//      connected through edges around the vertex), all fans but the largest
+//      are dropped, repeated until none is left: the result is manifold;
+//   4. edge-connected pieces smaller than min_area_m2 are dropped.
+std::vector<Eigen::Index> CleanSelection(const Mesh& m, const std::vector<Eigen::Index>& candidates,
+                                         std::vector<char> sel, double min_area_m2) {
+  const Eigen::Index nc = static_cast<Eigen::Index>(candidates.size());
+  // Vertex -> candidate triangles (CSR).
+  std::vector<int> start(static_cast<size_t>(m.V.rows()) + 1, 0);
+  for (Eigen::Index c = 0; c < nc; ++c)
+    for (int k = 0; k < 3; ++k) ++start[m.F(candidates[c], k) + 1];
+  for (size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
+  std::vector<int> incident(static_cast<size_t>(start.back()));
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (Eigen::Index c = 0; c < nc; ++c)
+      for (int k = 0; k < 3; ++k) incident[fill[m.F(candidates[c], k)]++] = static_cast<int>(c);
+  }
+  auto has_vertex = [&](int c, int v) {
+    const Eigen::Index t = candidates[c];
+    return m.F(t, 0) == v || m.F(t, 1) == v || m.F(t, 2) == v;
+  };
+  // Edge neighbours among the candidates (-1: none); the input is manifold.
+  std::vector<std::array<int, 3>> nb(static_cast<size_t>(nc), {-1, -1, -1});
+  for (Eigen::Index c = 0; c < nc; ++c)
+    for (int k = 0; k < 3; ++k) {
+      const int a = m.F(candidates[c], k), b = m.F(candidates[c], (k + 1) % 3);
+      for (int q = start[a]; q < start[a + 1]; ++q)
+        if (incident[q] != c && has_vertex(incident[q], b)) nb[c][k] = incident[q];
+    }
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<char> next = sel;
+    for (Eigen::Index c = 0; c < nc; ++c) {
+      int count = 0;
+      for (int n : nb[c]) count += n >= 0 && sel[n];
+      next[c] = count >= 2;
+    }
+    sel.swap(next);
+  }
+  // Holes: pieces of unselected candidates, smaller than min_area_m2, whose
+  // every edge neighbour is a selected candidate, are filled.
+  auto tri_area = [&](int c) {
+    const Eigen::Index t = candidates[c];
+    const Eigen::Vector3d p0 = m.V.row(m.F(t, 0)), p1 = m.V.row(m.F(t, 1)), p2 = m.V.row(m.F(t, 2));
+    return 0.5 * (p1 - p0).cross(p2 - p0).norm();
+  };
+  {
+    std::vector<char> seen(static_cast<size_t>(nc), 0);
+    for (Eigen::Index c0 = 0; c0 < nc; ++c0) {
+      if (sel[c0] || seen[c0]) continue;
+      std::vector<int> hole{static_cast<int>(c0)}, stack{static_cast<int>(c0)};
+      seen[c0] = 1;
+      bool enclosed = true;
+      double area = 0;
+      while (!stack.empty()) {
+        const int c = stack.back();
+        stack.pop_back();
+        area += tri_area(c);
+        for (int n : nb[c]) {
+          if (n < 0) enclosed = false;  // borders a triangle that takes no part
+          else if (!sel[n] && !seen[n]) seen[n] = 1, hole.push_back(n), stack.push_back(n);
+        }
+      }
+      if (enclosed && area < min_area_m2)
+        for (int c : hole) sel[c] = 1;
+    }
+  }
+  std::vector<int> around, fan, size;
+  std::vector<size_t> stack;
+  for (int pass = 0; pass < 20; ++pass) {
+    bool changed = false;
+    for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
+      int selected = 0;
+      for (int q = start[v]; q < start[v + 1]; ++q) selected += sel[incident[q]] != 0;
+      if (selected < 2) continue;
+      around.clear();
+      for (int q = start[v]; q < start[v + 1]; ++q)
+        if (sel[incident[q]]) around.push_back(incident[q]);
+      if (around.size() < 2) continue;
+      fan.assign(around.size(), -1);
+      int fans = 0;
+      for (size_t s = 0; s < around.size(); ++s) {
+        if (fan[s] >= 0) continue;
+        stack.assign(1, s);
+        fan[s] = fans;
+        while (!stack.empty()) {
+          const int c = around[stack.back()];
+          stack.pop_back();
+          for (int n : nb[c])
+            for (size_t r = 0; r < around.size(); ++r)
+              if (around[r] == n && fan[r] < 0) fan[r] = fans, stack.push_back(r);
+        }
+        ++fans;
+      }
+      if (fans < 2) continue;
+      size.assign(static_cast<size_t>(fans), 0);
+      for (int f : fan) ++size[f];
+      const int keep = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+      for (size_t r = 0; r < around.size(); ++r)
+        if (fan[r] != keep) sel[around[r]] = 0, changed = true;
+    }
+    if (!changed) break;
+  }
+  // Edge-connected pieces and their areas.
+  std::vector<int> piece(static_cast<size_t>(nc), -1);
+  std::vector<double> area;
+  for (Eigen::Index c0 = 0; c0 < nc; ++c0) {
+    if (!sel[c0] || piece[c0] >= 0) continue;
+    const int id = static_cast<int>(area.size());
+    area.push_back(0.0);
+    std::vector<int> stack{static_cast<int>(c0)};
+    piece[c0] = id;
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      area[id] += tri_area(c);
+      for (int n : nb[c])
+        if (n >= 0 && sel[n] && piece[n] < 0) piece[n] = id, stack.push_back(n);
+    }
+  }
+  std::vector<Eigen::Index> out;
+  for (Eigen::Index c = 0; c < nc; ++c)
+    if (sel[c] && area[piece[c]] >= min_area_m2) out.push_back(candidates[c]);
+  return out;
+}
+
 // Apex by a quadratic height fit near the top (see diaphragm.h).
-void FindApex(const Mesh& m, double band_m, DiaphragmPhase* out) {
+void FindApex(const Mesh& m, double band_m, double max_rise_m, DiaphragmPhase* out) {
   Eigen::Index top = 0;
   m.V.col(2).maxCoeff(&top);
   const Eigen::Vector3d high = m.V.row(top).transpose();
@@ -102,8 +238,12 @@ void FindApex(const Mesh& m, double band_m, DiaphragmPhase* out) {
       if ((xy.array() >= lo.array()).all() && (xy.array() <= hi.array()).all()) {
         const double x = xy[0], y = xy[1];
         const double s = c[0] + c[1] * x + c[2] * y + c[3] * x * x + c[4] * x * y + c[5] * y * y;
-        out->apex_ras_m = high + Eigen::Vector3d(x, y, s);
-        out->apex_from_fit = true;
+        // A cap cut by the image (or by max_gap) extrapolates upwards: refuse
+        // a peak more than max_rise_m above the highest vertex.
+        if (s >= -band_m && s <= max_rise_m) {
+          out->apex_ras_m = high + Eigen::Vector3d(x, y, s);
+          out->apex_from_fit = true;
+        }
       }
     }
   }
@@ -139,6 +279,8 @@ bool DiaphragmOptions::IsValid(std::string* why) const {
     return fail("mesh_smoothing_pass_band: must be in (0, 2]");
   if (!(target_edge_length_m >= 0) || !std::isfinite(target_edge_length_m))
     return fail("target_edge_length_m: must be finite and >= 0");
+  if (!(min_piece_area_m2 >= 0) || !std::isfinite(min_piece_area_m2))
+    return fail("min_piece_area_m2: must be finite and >= 0");
   if (!(apex_fit_band_m >= 0) || !std::isfinite(apex_fit_band_m))
     return fail("apex_fit_band_m: must be finite and >= 0");
   return true;
@@ -167,7 +309,12 @@ DiaphragmPhase ExtractDiaphragmPhase(const Volume& volume, int64_t frame, const 
   const double step = 0.5 * edge.minCoeff();
   const double reentry = edge.norm();  // near the start the nearest voxel may be the abdomen's own
   const int steps = std::max(1, static_cast<int>(std::ceil(options.max_gap_m / step)));
-  std::vector<Eigen::Index> keep;
+  // Every triangle takes part in the clean-up (a staircase surface has some
+  // down-facing facets inside an up-facing region); only up-facing ones with
+  // lung above start selected.
+  std::vector<Eigen::Index> candidates(static_cast<size_t>(closed.F.rows()));
+  std::iota(candidates.begin(), candidates.end(), Eigen::Index(0));
+  std::vector<char> lung_above_of(candidates.size(), 0);
   for (Eigen::Index t = 0; t < closed.F.rows(); ++t) {
     const Eigen::Vector3d p0 = closed.V.row(closed.F(t, 0)), p1 = closed.V.row(closed.F(t, 1)),
                           p2 = closed.V.row(closed.F(t, 2));
@@ -187,9 +334,9 @@ DiaphragmPhase ExtractDiaphragmPhase(const Volume& volume, int64_t frame, const 
         else if (h > reentry && abdomen.Contains(v)) break;
       }
     }
-    if (lung_above) keep.push_back(t);
+    lung_above_of[static_cast<size_t>(t)] = lung_above;
   }
-  Mesh dome = SubMesh(closed, keep);
+  Mesh dome = SubMesh(closed, CleanSelection(closed, candidates, lung_above_of, options.min_piece_area_m2));
   if (options.largest_component_only) dome = LargestComponent(dome);
   dome = internal::DecimateMesh(dome, options.target_edge_length_m);
 
@@ -199,7 +346,7 @@ DiaphragmPhase ExtractDiaphragmPhase(const Volume& volume, int64_t frame, const 
   out.vertices = dome.V.rows();
   out.triangles = dome.F.rows();
   out.area_m2 = internal::MeshArea_m2(dome);
-  if (dome.F.rows() > 0) FindApex(dome, std::max(options.apex_fit_band_m, 2.0 * edge.maxCoeff()), &out);
+  if (dome.F.rows() > 0) FindApex(dome, std::max(options.apex_fit_band_m, 2.0 * edge.maxCoeff()), edge.maxCoeff(), &out);
   return out;
 }
 

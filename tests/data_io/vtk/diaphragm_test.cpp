@@ -16,6 +16,7 @@
 
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/mesh_checks.h"
 #include "respira/data_io/nifti.h"
 
 namespace respira::data_io {
@@ -124,14 +125,24 @@ TEST(Diaphragm, PhantomDomeUnsmoothed) {
     const Errors e = SphereErrors(ph.surface, Centre(t), kRadius);
     EXPECT_LE(e.mean_abs, 0.5 * kSmallestVoxel);
     EXPECT_LE(e.max_abs, 0.0019);  // within about a voxel diagonal's half
-    // Normals point up (out of the abdomen).
+    // Normals point up (out of the abdomen), but for a few facets of the
+    // voxel staircase near the rim.
     int up = 0;
     for (Eigen::Index f = 0; f < ph.surface.F.rows(); ++f) {
       const Eigen::Vector3d a = ph.surface.V.row(ph.surface.F(f, 0)), b = ph.surface.V.row(ph.surface.F(f, 1)),
                             c = ph.surface.V.row(ph.surface.F(f, 2));
       if ((b - a).cross(c - a).z() > 0) ++up;
     }
-    EXPECT_EQ(up, ph.triangles);
+    EXPECT_GT(up, 0.98 * ph.triangles);
+    // An open, oriented, single-piece surface with one rim.
+    const MeshReport r = CheckMesh(ph.surface);
+    EXPECT_FALSE(r.closed);
+    EXPECT_TRUE(r.oriented) << r.Summary();
+    EXPECT_TRUE(r.manifold) << r.Summary();
+    EXPECT_EQ(r.boundary_loops, 1) << r.Summary();
+    EXPECT_EQ(r.degenerate_triangles, 0);
+    EXPECT_EQ(r.components, 1) << r.Summary();
+    EXPECT_NEAR(r.area_m2, ph.area_m2, 1e-12);
     // Apex within one voxel of the analytic apex, in voxel index units.
     const Eigen::Vector3d apex = Centre(t) + Eigen::Vector3d(0, 0, kRadius);
     EXPECT_TRUE(ph.apex_from_fit);
@@ -215,8 +226,12 @@ TEST(Diaphragm, MaxGapSelectsTheDome) {
   const double a6 = ExtractDiaphragmPhase(v, 0, o).area_m2;
   o.max_gap_m = 0.015;
   const double a15 = ExtractDiaphragmPhase(v, 0, o).area_m2;
-  EXPECT_NEAR(a6 / AnalyticCapArea(0.006), 1.0, 0.2);
-  EXPECT_NEAR(a15 / AnalyticCapArea(0.015), 1.0, 0.2);
+  // The staircase adds ~13 % of area; nearest-voxel sampling of the walk
+  // blurs the rim by a voxel.
+  for (const auto& [area, gap] : {std::pair{a6, 0.006}, std::pair{a15, 0.015}}) {
+    EXPECT_GT(area / AnalyticCapArea(gap), 0.95) << gap;
+    EXPECT_LT(area / AnalyticCapArea(gap), 1.3) << gap;
+  }
   EXPECT_GT(a15, a6);
 }
 
@@ -290,6 +305,11 @@ TEST(Diaphragm, RealRightDome) {
   ASSERT_EQ(r.size(), 1u);
   const DiaphragmPhase& d = r[0];
   ASSERT_GT(d.triangles, 500);
+  const MeshReport report = CheckMesh(d.surface);
+  EXPECT_FALSE(report.closed);
+  EXPECT_TRUE(report.oriented);
+  EXPECT_TRUE(report.manifold) << report.Summary();
+  EXPECT_EQ(report.degenerate_triangles, 0);
   // World bounds of the image (voxel centres, axis-aligned affine here) and
   // of the two labels.
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = -lo, lung_hi = hi, lung_lo = lo, liver_lo = lo;

@@ -15,6 +15,7 @@
 
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/mesh_checks.h"
 #include "respira/data_io/nifti.h"
 
 namespace respira::data_io {
@@ -117,6 +118,11 @@ TEST(IsoSurface, LabelSphereEnclosesVoxelCountVolume) {
     EXPECT_NEAR(vol / s.region_volume_m3, 1.0, 0.03);
     EXPECT_NEAR(vol / analytic, 1.0, 0.03);
     EXPECT_NEAR(s.enclosed_volume_m3, vol, 1e-12);
+    const MeshReport r = CheckMesh(m);
+    EXPECT_TRUE(r.closed && r.manifold && r.oriented) << r.Summary();
+    EXPECT_EQ(r.components, 1);
+    EXPECT_EQ(r.euler_characteristic, 2);  // a sphere
+    EXPECT_EQ(r.degenerate_triangles, 0);
     // The voxel staircase adds area (about 12 % here).
     EXPECT_GT(s.area_m2 / (4 * kPi * kRadius * kRadius), 1.0);
     EXPECT_LT(s.area_m2 / (4 * kPi * kRadius * kRadius), 1.16);
@@ -330,6 +336,13 @@ TEST(IsoSurface, RealLiverAndLungVolumes) {
     EXPECT_TRUE(ClosedAndOriented(m));
     const double vol = EnclosedVolume(m);
     EXPECT_NEAR(vol / t["volume_m3"].get<double>(), 1.0, tolerance);
+    // The shared mesh checks agree: closed, manifold, oriented, same volume.
+    const MeshReport r = CheckMesh(m);
+    EXPECT_TRUE(r.closed);
+    EXPECT_TRUE(r.manifold) << r.Summary();
+    EXPECT_TRUE(r.oriented);
+    EXPECT_EQ(r.degenerate_triangles, 0);
+    EXPECT_NEAR(r.volume_m3, vol, 1e-12);
     std::cout << "label " << label << ": enclosed " << vol << " m^3, voxel count "
               << t["volume_m3"].get<double>() << " m^3, ratio " << vol / t["volume_m3"].get<double>() << "\n";
   }

@@ -14,6 +14,14 @@
 //       before the walk re-enters the abdominal region. The gap exists
 //       because the diaphragm muscle itself often separates the two labels.
 // Triangle normals point up, out of the abdomen, towards the lung.
+// The selection is then cleaned along its ragged rim, where the walk length is
+// close to max_gap: two majority passes over edge neighbours (a triangle of the
+// abdominal surface is kept iff >= 2 of its 3 neighbours are; this also takes
+// in the few down-facing facets of a voxel staircase), filling of
+// enclosed holes smaller than min_piece_area_m2, removal of
+// "bow-tie" vertices (all but the largest fan of triangles at a vertex are
+// dropped, so the surface is manifold), and removal of edge-connected pieces
+// smaller than min_piece_area_m2.
 //
 // Definition (intensity image, `threshold` set). The "abdomen" is the region
 // value >= threshold (tissue) and the "lung" value < threshold (air, dark in
@@ -30,9 +38,10 @@
 // to the dome vertices lying within max(apex_fit_band_m, 2 x the largest voxel
 // edge) below the highest vertex: a sub-voxel estimate of the highest point
 // that does not depend on which staircase vertex happens to be highest. If
-// the fit is not a cap (Hessian not negative definite, or its maximum lies
-// outside the fitted vertices' R-A bounding box), apex_ras_m is the highest
-// vertex. highest_vertex_ras_m is always the raw highest vertex.
+// the fit is not a cap (Hessian not negative definite, its maximum lies
+// outside the fitted vertices' R-A bounding box, or more than one (largest)
+// voxel edge above the highest vertex, as when the image cuts the dome),
+// apex_ras_m is the highest vertex. highest_vertex_ras_m is always the raw highest vertex.
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -64,6 +73,9 @@ struct DiaphragmOptions {
   int mesh_smoothing_iterations = 0;
   double mesh_smoothing_pass_band = 0.1;
   double target_edge_length_m = 0.0;
+  // Edge-connected pieces of the dome smaller than this are dropped, and
+  // holes smaller than this are filled (m^2).
+  double min_piece_area_m2 = 1e-4;
   // Keep only the connected piece of largest area (e.g. one dome).
   bool largest_component_only = false;
   // See "Apex" above.
