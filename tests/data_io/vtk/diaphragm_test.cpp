@@ -17,6 +17,7 @@
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_checks.h"
+#include "respira/data_io/mesh_io.h"
 #include "respira/data_io/nifti.h"
 
 namespace respira::data_io {
@@ -365,8 +366,16 @@ TEST(Diaphragm, ImportMriCommand) {
   EXPECT_EQ(s["units"]["length"], "m");
   ASSERT_EQ(s["phases"].size(), 1u);
   EXPECT_GT(s["phases"][0]["area_m2"].get<double>(), 20e-4);
-  EXPECT_TRUE(std::filesystem::exists(out / "diaphragm_phase00.vtp"));
-  EXPECT_TRUE(std::filesystem::exists(out / "diaphragm_phase00.ply"));
+  // Both files hold the same surface, in metres, inside the image.
+  const int64_t triangles = s["phases"][0]["triangles"].get<int64_t>();
+  for (const char* file : {"diaphragm_phase00.vtp", "diaphragm_phase00.ply"}) {
+    SCOPED_TRACE(file);
+    const Mesh m = ReadMesh((out / file).string(), LengthUnit::kMetre);
+    EXPECT_EQ(m.F.rows(), triangles);
+    EXPECT_NEAR(m.V.col(2).maxCoeff(), s["phases"][0]["highest_vertex_ras_m"][2].get<double>(), 1e-6);
+    EXPECT_GT(m.V.col(0).minCoeff(), -0.18);  // metres, not millimetres
+    EXPECT_LT(m.V.col(2).maxCoeff(), 0.19);
+  }
   // Bad input: non-zero exit.
   EXPECT_NE(std::system((cli + " import-mri /nonexistent.nii.gz --label-lung 14 --label-abdomen 5 --out " +
                          out.string() + " > /dev/null 2>&1").c_str()), 0);
