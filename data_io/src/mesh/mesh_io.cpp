@@ -67,10 +67,20 @@ MeshFormat DetectMeshFormat(const std::string& path, const std::string& bytes) {
       std::memcpy(&n, bytes.data() + 80, 4);  // little-endian by the format
       if (bytes.size() == 84 + 50 * static_cast<uint64_t>(n)) return MeshFormat::kStlBinary;
     }
+    // ASCII: "solid [name]" then "facet" or "endsolid" as the next word.
+    // (Binary headers often start with "solid" too.)
+    const std::string_view b(bytes);
     size_t i = 0;
-    while (i < bytes.size() && mesh_detail::IsSpace(bytes[i])) ++i;
-    if (bytes.size() - i >= 5 && mesh_detail::EqualsNoCase(std::string_view(bytes).substr(i, 5), "solid"))
-      return MeshFormat::kStlAscii;
+    while (i < b.size() && mesh_detail::IsSpace(b[i])) ++i;
+    if (b.size() - i >= 5 && mesh_detail::EqualsNoCase(b.substr(i, 5), "solid")) {
+      const size_t nl = b.find('\n', i);
+      if (nl == std::string_view::npos) return b.size() >= 84 ? MeshFormat::kStlBinary : MeshFormat::kStlAscii;
+      size_t j = nl + 1;
+      while (j < b.size() && mesh_detail::IsSpace(b[j])) ++j;
+      const std::string_view next = b.substr(j, 8);
+      if (mesh_detail::EqualsNoCase(next.substr(0, 5), "facet") || mesh_detail::EqualsNoCase(next, "endsolid"))
+        return MeshFormat::kStlAscii;
+    }
     return MeshFormat::kStlBinary;
   }
   if (e == "ply") {

@@ -230,6 +230,7 @@ Mesh ParsePly(std::string_view bytes, const std::string& name, LengthUnit unit) 
   std::vector<int64_t> idx;
   for (const Element& e : elements) {
     const bool is_vertex = &e == vertex_el, is_face = &e == face_el;
+    if (e.props.empty()) continue;  // nothing stored, whatever its count
     for (uint64_t n = 0; n < e.count; ++n) {
       const std::string field = e.name + " " + std::to_string(n);
       double xyz[3] = {0, 0, 0};

@@ -133,6 +133,17 @@ TEST(PlyRead, BadInputs) {
   ExpectIoError([&] { ParseMesh(s, MeshFormat::kPlyBinary, "list.ply"); }, {"face 0", "runs past the end"});
 }
 
+TEST(PlyRead, ElementWithoutPropertiesIsSkippedWhateverItsCount) {
+  // Found by reasoning about the fuzzer's reach: a loop over 10^18 empty
+  // records would hang the reader.
+  const Mesh m = Ply(
+      "ply\nformat ascii 1.0\nelement nothing 1000000000000000000\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(m.F.rows(), 1);
+  ExpectIoError([] { Ply("ply\nformat ascii 1.0\nelement vertex 3\nend_header\n"); }, {"element has no properties"});
+}
+
 TEST(PlyWrite, HeaderText) {
   const std::string a = SerializeMesh(testing::Tetrahedron(), MeshFormat::kPlyAscii);
   EXPECT_EQ(a,

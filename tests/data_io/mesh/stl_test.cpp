@@ -65,6 +65,10 @@ TEST(StlRead, BinaryFloatValuesAndDetection) {
   EXPECT_EQ(m.F(1, 1), 2);
   EXPECT_EQ(m.F(1, 2), 3);
   EXPECT_EQ(DetectMeshFormat("tetra.stl", kTetraStl), MeshFormat::kStlAscii);
+  // Padded after the last triangle: still binary despite its "solid" header,
+  // and the padding is ignored.
+  EXPECT_EQ(DetectMeshFormat("x.stl", s + "pad"), MeshFormat::kStlBinary);
+  EXPECT_EQ(ParseMesh(s + "pad", MeshFormat::kStlBinary, "pad.stl").F, m.F);
 }
 
 TEST(StlRead, TruncatedBinaryCountExceedsData) {

@@ -36,8 +36,8 @@ MeshFormat MeshFormatForWriting(const std::string& path);
 // The format of a file to read: by extension, and for .stl / .ply by the
 // content (`bytes` = the whole file; ignored for the other extensions). A
 // .stl is binary when its size is exactly 84 + 50 * (its triangle count),
-// else ASCII when it starts with "solid", else binary (so that a binary file
-// whose header starts with "solid" is still read right).
+// else ASCII when it starts with "solid" and its second line with "facet" or
+// "endsolid", else binary (binary headers often start with "solid" too).
 MeshFormat DetectMeshFormat(const std::string& path, const std::string& bytes);
 
 }  // namespace respira::data_io
