@@ -44,6 +44,9 @@
 
 namespace respira::sim {
 
+// Largest ring (valence) the shape-memory kernels support without allocation.
+constexpr int kShapeMemoryMaxRing = 32;
+
 struct ShapeMemoryCoordinates {
   double alpha_m = 0.0;  // along e1
   double beta_m = 0.0;   // along e2
@@ -88,57 +91,58 @@ Vec3<T> ShapeMemoryResidualAndReaction(const Ring& Q, bool closed, const T& alph
                                        const T& gamma, const Vec3<T>& P, const T& k,
                                        Grad& grad_Q) {
   const int n = static_cast<int>(Q.cols());
-  // ---- forward pass (same as ShapeMemoryTarget, keeping intermediates)
+  // ---- forward pass (as ShapeMemoryTarget), keeping the intermediates
   Vec3<T> c = Q.col(0);
   for (int j = 1; j < n; ++j) c += Q.col(j);
   const T inv_n = T(1) / T(n);
   c *= inv_n;
+  Vec3<T> a[kShapeMemoryMaxRing];
+  for (int j = 0; j < n; ++j) a[j] = Q.col(j) - c;
   Vec3<T> m = Vec3<T>::Zero();
-  const int edges = closed ? n : n - 1;
-  for (int j = 0; j < edges; ++j) {
-    const int j1 = (j + 1 == n) ? 0 : j + 1;
-    m += (Q.col(j) - c).cross(Q.col(j1) - c);
-  }
-  const T m_norm = Sqrt(m.squaredNorm());
-  const Vec3<T> nu = m / m_norm;
-  const Vec3<T> a1 = Q.col(0) - c;
-  const T a1_nu = a1.dot(nu);
-  const Vec3<T> w = a1 - a1_nu * nu;
-  const T w_norm = Sqrt(w.squaredNorm());
-  const Vec3<T> e1 = w / w_norm;
+  for (int j = 0; j + 1 < n; ++j) m += a[j].cross(a[j + 1]);
+  if (closed) m += a[n - 1].cross(a[0]);
+  // Reciprocals once: divisions cost several multiplications each.
+  const T inv_m_norm = T(1) / Sqrt(m.squaredNorm());
+  const Vec3<T> nu = m * inv_m_norm;
+  const T a1_nu = a[0].dot(nu);
+  const Vec3<T> w = a[0] - a1_nu * nu;
+  const T inv_w_norm = T(1) / Sqrt(w.squaredNorm());
+  const Vec3<T> e1 = w * inv_w_norm;
   const Vec3<T> e2 = nu.cross(e1);
-  const Vec3<T> target = c + alpha * e1 + beta * e2 + gamma * nu;
-  const Vec3<T> residual = P - target;
-  const Vec3<T> g = k * residual;  // adjoint of T: dE/dT = -k r, and force = -dE/dQ
+  const Vec3<T> residual = P - (c + alpha * e1 + beta * e2 + gamma * nu);
+  const Vec3<T> g = k * residual;  // adjoint of T: force = -dE/dQ = (dT/dQ)^T k r
 
   // ---- reverse pass: adjoints of every intermediate, from T back to Q.
-  const Vec3<T>& g_c_direct = g;     // T = c + ...
   const Vec3<T> g_e2 = beta * g;
-  Vec3<T> g_e1 = alpha * g + g_e2.cross(nu);  // e2 = nu x e1
+  const Vec3<T> g_e1 = alpha * g + g_e2.cross(nu);  // e2 = nu x e1
   Vec3<T> g_nu = gamma * g + e1.cross(g_e2);
   // e1 = w / |w|
-  const Vec3<T> g_w = (g_e1 - g_e1.dot(e1) * e1) / w_norm;
+  const Vec3<T> g_w = (g_e1 - g_e1.dot(e1) * e1) * inv_w_norm;
   // w = a1 - (a1.nu) nu
   const T g_w_nu = g_w.dot(nu);
   const Vec3<T> g_a1 = g_w - g_w_nu * nu;
-  g_nu -= g_w_nu * a1 + a1_nu * g_w;
+  g_nu -= g_w_nu * a[0] + a1_nu * g_w;
   // nu = m / |m|
-  const Vec3<T> g_m = (g_nu - g_nu.dot(nu) * nu) / m_norm;
-  // m = sum a_k x a_{k+1}, a_k = Q_k - c: d(a x b) adjoints are (b x g, g x a).
-  for (int j = 0; j < n; ++j) grad_Q.col(j).setZero();
-  for (int j = 0; j < edges; ++j) {
-    const int j1 = (j + 1 == n) ? 0 : j + 1;
-    const Vec3<T> aj = Q.col(j) - c;
-    const Vec3<T> aj1 = Q.col(j1) - c;
-    grad_Q.col(j) += aj1.cross(g_m);
-    grad_Q.col(j1) += g_m.cross(aj);
+  const Vec3<T> g_m = (g_nu - g_nu.dot(nu) * nu) * inv_m_norm;
+  // m = sum_j a_j x a_{j+1}: the adjoint of a_j is (a_{j+1} - a_{j-1}) x g_m,
+  // with the missing neighbour taken as 0 at the ends of an open fan. These
+  // adjoints sum to zero on a closed ring, and to
+  // (a_{n-1} - a_0) x g_m on an open one.
+  Vec3<T> sum = g_a1;
+  if (closed) {
+    grad_Q.col(0) = (a[1] - a[n - 1]).cross(g_m) + g_a1;
+    for (int j = 1; j + 1 < n; ++j) grad_Q.col(j) = (a[j + 1] - a[j - 1]).cross(g_m);
+    grad_Q.col(n - 1) = (a[0] - a[n - 2]).cross(g_m);
+  } else {
+    grad_Q.col(0) = a[1].cross(g_m) + g_a1;
+    for (int j = 1; j + 1 < n; ++j) grad_Q.col(j) = (a[j + 1] - a[j - 1]).cross(g_m);
+    grad_Q.col(n - 1) = (-a[n - 2]).cross(g_m);
+    // The telescoping sum leaves only the ends of the fan.
+    sum += (a[n - 1] - a[0]).cross(g_m);
   }
-  grad_Q.col(0) += g_a1;
-  // a_j = Q_j - c for every use above, and T depends on c directly:
-  // g_c = g - sum_j g_{a_j}; then c = mean(Q) spreads g_c equally.
-  Vec3<T> g_a_sum = Vec3<T>::Zero();
-  for (int j = 0; j < n; ++j) g_a_sum += grad_Q.col(j);
-  const Vec3<T> g_c_each = (g_c_direct - g_a_sum) * inv_n;
+  // a_j = Q_j - c, and T depends on c directly: g_c = g - sum_j g_{a_j};
+  // c = mean(Q) spreads g_c equally over the ring.
+  const Vec3<T> g_c_each = (g - sum) * inv_n;
   for (int j = 0; j < n; ++j) grad_Q.col(j) += g_c_each;
   return residual;
 }

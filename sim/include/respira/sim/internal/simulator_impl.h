@@ -92,7 +92,7 @@ template <typename T>
 bool Simulator<T>::Step() {
   const double dt = options_.time_step_s;
   const ParallelOptions par{options_.threads, options_.parallel_min_items};
-  const Matrix3X<T> v_start = model_->v;  // restored if the step fails
+  ws_.v_previous = model_->v;  // restored if the step fails (no allocation: same size)
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
@@ -104,14 +104,14 @@ bool Simulator<T>::Step() {
     stop_ = StopReason{steps_, time_s_, "", -1, error, 0.0};
     failure_ = TerminationType::kConstraintFailure;
     model_->x = ws_.x_previous;
-    model_->v = v_start;
+    model_->v = ws_.v_previous;
     return false;
   }
   // 4. Velocities include the displacements imposed by the constraints.
   AdjustVelocities(model_, dt, par, &ws_);
   if (options_.guard.enabled && !CheckStep()) {
     model_->x = ws_.x_previous;
-    model_->v = v_start;
+    model_->v = ws_.v_previous;
     failure_ = TerminationType::kUnstable;
     return false;
   }

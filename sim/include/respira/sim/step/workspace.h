@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "respira/sim/model.h"
+#include "respira/sim/shape_memory.h"
 
 namespace respira::sim {
 
@@ -18,12 +19,13 @@ struct ParallelOptions {
 // serial sum over blocks, so that results do not depend on the thread count.
 constexpr int kReductionBlock = 1024;
 // Largest ring (valence) the shape memory supports without allocation.
-constexpr int kMaxRing = 32;
+constexpr int kMaxRing = kShapeMemoryMaxRing;
 
 template <typename T>
 struct StepWorkspace {
   Matrix3X<T> force;             // N, per element
   Matrix3X<T> x_previous;        // positions at the start of the step
+  Matrix3X<T> v_previous;        // velocities at the start of the step
   Matrix3X<T> x_unconstrained;   // after integration, before projection
   Matrix3X<T> acceleration_previous;  // velocity Verlet only
   bool first_step = true;
