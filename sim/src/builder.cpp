@@ -1,6 +1,7 @@
 #include "respira/sim/builder.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <tuple>
 #include <sstream>
@@ -74,9 +75,8 @@ int ModelBuilder::AddRegion(const std::string& name, const Eigen::MatrixX3d& V, 
     throw ModelError(Where(name) + "k_elasticity_N_per_m must be >= 0 and finite");
   if (!(params.damping_N_s_per_m >= 0) || !std::isfinite(params.damping_N_s_per_m))
     throw ModelError(Where(name) + "damping_N_s_per_m must be >= 0 and finite");
-  if (params.kind == RegionKind::kRigid || params.kind == RegionKind::kLayer)
-    throw ModelError(Where(name) + "region kind '" + RegionKindToString(params.kind) +
-                     "' is not available yet (elastic and muscular are)");
+  if (params.kind == RegionKind::kLayer)
+    throw ModelError(Where(name) + "layer regions are added with AddLayerRegion");
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       if (F(f, k) < 0 || F(f, k) >= V.rows()) {
@@ -134,6 +134,20 @@ void ModelBuilder::AddPressureLoad(const std::string& name, const std::string& r
 void ModelBuilder::AddActuator(LinearActuator<double> a) { actuators_.push_back(std::move(a)); }
 void ModelBuilder::AddImposedDisplacement(ImposedDisplacement d) { imposed_.push_back(std::move(d)); }
 void ModelBuilder::Track(const std::string& name, Index element) { tracked_.push_back({name, element}); }
+void ModelBuilder::AddBallJoint(const std::string& name, const std::string& a, const std::string& b,
+                                const Eigen::Vector3d& anchor_m) {
+  joints_.push_back({name, JointType::kBall, a, b, anchor_m, Eigen::Vector3d::UnitZ()});
+}
+void ModelBuilder::AddHingeJoint(const std::string& name, const std::string& a, const std::string& b,
+                                 const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& axis) {
+  if (!(axis.norm() > 0)) throw ModelError("joint '" + name + "': the hinge axis is zero");
+  joints_.push_back({name, JointType::kHinge, a, b, anchor_m, axis.normalized()});
+}
+void ModelBuilder::AddElasticLink(const std::string& name, const std::string& a, int vertex_a,
+                                  const std::string& b, double k, double rest_length_m) {
+  if (!(k >= 0) || !std::isfinite(k)) throw ModelError("link '" + name + "': k_N_per_m must be >= 0");
+  links_.push_back({name, a, b, vertex_a, k, rest_length_m});
+}
 
 ShapeMemory<double> BuildShapeMemory(const std::string& region_name, const std::vector<Index>& elements,
                                      const Triangles& F, const Matrix3X<double>& X,
@@ -281,6 +295,40 @@ Model<double> ModelBuilder::Build() const {
     }
     if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)
       r.memory = BuildShapeMemory(r.name, r.elements, r.triangles, m.x, pr.params.k_elasticity_N_per_m);
+    if (r.kind == RegionKind::kRigid) {
+      RigidBody<double> body;
+      body.name = r.name;
+      body.region = static_cast<int>(m.regions.size());
+      body.motion = pr.params.rigid_motion;
+      body.mass_kg = pr.params.mass_kg;
+      if (r.closed) {
+        const MassProperties mp = ComputeMassProperties(V, Fg, 1.0);
+        if (!(mp.volume_m3 > 0))
+          throw ModelError(Where(r.name) + "a rigid region's closed surface must enclose a positive volume");
+        body.rest_centre_m = mp.centre_of_mass_m;
+        body.inertia_body_kg_m2 = mp.inertia_kg_m2 * (pr.params.mass_kg / mp.mass_kg);
+      } else if (body.motion == RigidMotion::kFree) {
+        throw ModelError(Where(r.name) + "a free rigid region needs a closed surface (for its inertia)");
+      } else {
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (Index e : r.elements) c += m.x.col(e);
+        body.rest_centre_m = c / static_cast<double>(r.elements.size());
+      }
+      body.centre_m = body.rest_centre_m;
+      body.elements = r.elements;
+      body.offsets_body_m.resize(3, static_cast<Eigen::Index>(r.elements.size()));
+      for (size_t k = 0; k < r.elements.size(); ++k)
+        body.offsets_body_m.col(k) = m.x.col(r.elements[k]) - body.rest_centre_m;
+      body.drive_axis = pr.params.drive_axis;
+      body.drive_pivot_m = pr.params.drive_pivot_m;
+      body.drive_angle_rad = pr.params.drive_angle_rad;
+      body.drive_translation_m = pr.params.drive_translation_m;
+      body.drive_translation_factor = pr.params.drive_translation_factor;
+      std::string err;
+      if (!body.drive_angle_rad.IsValid(&err) || !body.drive_translation_factor.IsValid(&err))
+        throw ModelError(Where(r.name) + "drive: " + err);
+      m.rigid_bodies.push_back(std::move(body));
+    }
     m.regions.push_back(std::move(r));
   }
   for (Index e : fixed_) {
@@ -321,6 +369,58 @@ Model<double> ModelBuilder::Build() const {
   for (const auto& t : tracked_) {
     check_elements("tracked element '" + t.name + "'", {t.element});
     m.tracked.push_back(t);
+  }
+  auto body_of = [&](const std::string& what, const std::string& region) {
+    if (region.empty()) return -1;
+    for (size_t b = 0; b < m.rigid_bodies.size(); ++b)
+      if (m.rigid_bodies[b].name == region) return static_cast<int>(b);
+    throw ModelError(what + ": '" + region + "' is not a rigid region");
+  };
+  for (const PendingJoint& pj : joints_) {
+    Joint j;
+    j.name = pj.name;
+    j.type = pj.type;
+    j.body_a = body_of("joint '" + pj.name + "'", pj.a);
+    j.body_b = body_of("joint '" + pj.name + "'", pj.b);
+    if (j.body_a < 0) throw ModelError("joint '" + pj.name + "': region_a must be a rigid region");
+    // At rest every body has the identity orientation: body-frame anchors are
+    // offsets from the centre of mass.
+    j.anchor_a_body_m = pj.anchor_m - m.rigid_bodies[j.body_a].rest_centre_m;
+    j.anchor_b_body_m = j.body_b >= 0 ? Eigen::Vector3d(pj.anchor_m - m.rigid_bodies[j.body_b].rest_centre_m)
+                                      : pj.anchor_m;
+    j.axis_a_body = j.axis_b_body = pj.axis;
+    m.joints.push_back(j);
+  }
+  for (const PendingLink& pl : links_) {
+    const std::string what = "link '" + pl.name + "'";
+    int ra = -1, rb = -1;
+    for (size_t r = 0; r < regions_.size(); ++r) {
+      if (regions_[r].name == pl.a) ra = static_cast<int>(r);
+      if (regions_[r].name == pl.b) rb = static_cast<int>(r);
+    }
+    if (ra < 0 || rb < 0) throw ModelError(what + ": unknown region '" + (ra < 0 ? pl.a : pl.b) + "'");
+    if (pl.vertex_a < 0 || pl.vertex_a >= static_cast<int>(regions_[ra].elements.size()))
+      throw ModelError(what + ": vertex " + std::to_string(pl.vertex_a) + " is not in region '" + pl.a + "'");
+    ElasticLink<double> l;
+    l.name = pl.name;
+    l.element = regions_[ra].elements[pl.vertex_a];
+    l.k_N_per_m = pl.k;
+    const Eigen::Vector3d p = m.x.col(l.element);
+    double best = std::numeric_limits<double>::infinity();
+    const Triangles& T = m.regions[rb].triangles;
+    for (Eigen::Index f = 0; f < T.rows(); ++f) {
+      Eigen::Vector3d bary;
+      const Eigen::Vector3d q = ClosestPointOnTriangle(p, m.x.col(T(f, 0)), m.x.col(T(f, 1)), m.x.col(T(f, 2)), &bary);
+      const double d = (q - p).norm();
+      if (d < best) {
+        best = d;
+        l.corners = {T(f, 0), T(f, 1), T(f, 2)};
+        l.barycentric = bary;
+      }
+    }
+    if (!std::isfinite(best)) throw ModelError(what + ": region '" + pl.b + "' has no triangles");
+    l.rest_length_m = pl.rest_length_m >= 0 ? pl.rest_length_m : best;
+    m.links.push_back(l);
   }
   for (const PendingCompartment& pc : compartments_) {
     Compartment<double> c;

@@ -37,6 +37,15 @@ struct RegionParameters {
   double damping_N_s_per_m = 0.0;       // viscous medium, per element: F = -c v
   bool require_closed = false;          // reject open or non-manifold surfaces
   double share_tolerance_m = 1e-9;      // vertex merge distance with existing elements
+  // Rigid regions (kind kRigid): mass_kg with the inertia of a uniform solid
+  // of that mass bounded by the (closed) surface; an open surface is allowed
+  // for fixed and driven bodies, whose inertia is never used.
+  RigidMotion rigid_motion = RigidMotion::kFree;
+  Eigen::Vector3d drive_axis = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d drive_pivot_m = Eigen::Vector3d::Zero();
+  PiecewiseLinear drive_angle_rad;
+  Eigen::Vector3d drive_translation_m = Eigen::Vector3d::Zero();
+  PiecewiseLinear drive_translation_factor;
 };
 
 class ModelBuilder {
@@ -60,6 +69,17 @@ class ModelBuilder {
   void AddActuator(LinearActuator<double> a);
   void AddImposedDisplacement(ImposedDisplacement d);
   void Track(const std::string& name, Index element);
+  // Joints between rigid regions (region_b empty: the world), at a world
+  // anchor point at rest; hinges turn about `axis` (world, at rest).
+  void AddBallJoint(const std::string& name, const std::string& region_a, const std::string& region_b,
+                    const Eigen::Vector3d& anchor_m);
+  void AddHingeJoint(const std::string& name, const std::string& region_a, const std::string& region_b,
+                     const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& axis);
+  // An elastic link from mesh vertex `vertex_a` of region_a to the closest
+  // point of region_b's surface at rest; rest length: the distance at rest,
+  // unless rest_length_m >= 0 is given.
+  void AddElasticLink(const std::string& name, const std::string& region_a, int vertex_a,
+                      const std::string& region_b, double k_N_per_m, double rest_length_m = -1.0);
 
   // Global element indices of region `r`'s vertices, in mesh vertex order.
   const std::vector<Index>& RegionElements(int r) const { return regions_.at(r).elements; }
@@ -75,6 +95,17 @@ class ModelBuilder {
     RegionParameters params;
     std::vector<Index> elements;  // per mesh vertex
     MatrixX3i F_local;
+  };
+  struct PendingJoint {
+    std::string name;
+    JointType type;
+    std::string a, b;
+    Eigen::Vector3d anchor_m, axis;
+  };
+  struct PendingLink {
+    std::string name, a, b;
+    int vertex_a;
+    double k, rest_length_m;
   };
   struct PendingCompartment {
     std::string name;
@@ -94,6 +125,8 @@ class ModelBuilder {
   std::vector<LinearActuator<double>> actuators_;
   std::vector<ImposedDisplacement> imposed_;
   std::vector<TrackedElement> tracked_;
+  std::vector<PendingJoint> joints_;
+  std::vector<PendingLink> links_;
   Eigen::Vector3d gravity_ = Eigen::Vector3d::Zero();
 };
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "respira/sim/rigid.h"
 #include "respira/sim/time_function.h"
 #include "respira/sim/types.h"
 
@@ -94,6 +95,20 @@ struct LinearActuator {
   std::function<Vec3<T>(const Matrix3X<T>& x, double t_s)> target_function;  // kFunction
 };
 
+// An elastic link: a LAF with a rest length between an element and a point
+// of another region's surface (barycentric on a triangle):
+//   d = P - Q,  F_P = -k (|d| - L0) d / |d|,  and -F_P spread over the
+// triangle's corners by the barycentric weights (no net force or torque).
+template <typename T>
+struct ElasticLink {
+  std::string name;
+  Index element = 0;
+  std::array<Index, 3> corners{0, 0, 0};
+  Eigen::Vector3d barycentric = Eigen::Vector3d(1, 0, 0);
+  T k_N_per_m = T(0);
+  double rest_length_m = 0.0;
+};
+
 // x_i(t) = x_rest_i + displacement_m * factor(t) for each listed element.
 struct ImposedDisplacement {
   std::string name;
@@ -127,6 +142,11 @@ struct Model {
   std::vector<LocalForce> local_forces;
   std::vector<PressureLoad> pressure_loads;
   std::vector<LinearActuator<T>> actuators;
+  std::vector<ElasticLink<T>> links;
+
+  // ---- rigid regions and joints (rigid.h)
+  std::vector<RigidBody<T>> rigid_bodies;
+  std::vector<Joint> joints;
 
   // ---- constraints besides compartments
   std::vector<ImposedDisplacement> imposed_displacements;

@@ -133,6 +133,7 @@ class Simulator {
 
  private:
   bool CheckStep();
+  void RestoreStart();  // undo a failed step
   Model<T>* model_;
   SimulationOptions options_;
   mutable StepWorkspace<T> ws_;

@@ -69,6 +69,38 @@ Model<U> CastModel(const Model<double>& m) {
                                   "' has a function target, which cannot change scalar type");
     out.actuators.push_back(std::move(q));
   }
+  for (const auto& l : m.links) {
+    ElasticLink<U> q;
+    q.name = l.name;
+    q.element = l.element;
+    q.corners = l.corners;
+    q.barycentric = l.barycentric;
+    q.k_N_per_m = U(l.k_N_per_m);
+    q.rest_length_m = l.rest_length_m;
+    out.links.push_back(q);
+  }
+  for (const auto& b : m.rigid_bodies) {
+    RigidBody<U> q;
+    q.name = b.name;
+    q.region = b.region;
+    q.motion = b.motion;
+    q.mass_kg = U(b.mass_kg);
+    q.inertia_body_kg_m2 = b.inertia_body_kg_m2.template cast<U>();
+    q.centre_m = b.centre_m.template cast<U>();
+    q.orientation = b.orientation.template cast<U>();
+    q.velocity_m_per_s = b.velocity_m_per_s.template cast<U>();
+    q.angular_velocity_rad_per_s = b.angular_velocity_rad_per_s.template cast<U>();
+    q.elements = b.elements;
+    q.offsets_body_m = b.offsets_body_m;
+    q.rest_centre_m = b.rest_centre_m;
+    q.drive_axis = b.drive_axis;
+    q.drive_pivot_m = b.drive_pivot_m;
+    q.drive_angle_rad = b.drive_angle_rad;
+    q.drive_translation_m = b.drive_translation_m;
+    q.drive_translation_factor = b.drive_translation_factor;
+    out.rigid_bodies.push_back(std::move(q));
+  }
+  out.joints = m.joints;
   out.imposed_displacements = m.imposed_displacements;
   out.tracked = m.tracked;
   return out;

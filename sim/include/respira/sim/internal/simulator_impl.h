@@ -12,6 +12,7 @@
 #include "respira/sim/step/forces.h"
 #include "respira/sim/step/integrate.h"
 #include "respira/sim/step/project_constraints.h"
+#include "respira/sim/step/rigid_step.h"
 #include "respira/sim/volume.h"
 
 namespace respira::sim {
@@ -36,6 +37,17 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
   ws_.inverse_mass.assign(n, T(0));
   for (const ImposedDisplacement& d : model_->imposed_displacements)
     for (Index e : d.elements) ws_.imposed.at(e) = 1;
+  // Elements of rigid regions are placed by their body: for the element
+  // integrator and the projections they are pinned, and their velocity is
+  // that of their prescribed motion (as for imposed displacements).
+  ws_.rigid_owner.assign(n, -1);
+  for (size_t b = 0; b < model_->rigid_bodies.size(); ++b)
+    for (Index e : model_->rigid_bodies[b].elements) {
+      if (ws_.rigid_owner.at(e) >= 0)
+        throw std::invalid_argument("Model: element " + std::to_string(e) + " belongs to two rigid bodies");
+      ws_.rigid_owner[e] = static_cast<int>(b);
+      ws_.imposed[e] = 1;
+    }
   for (int i = 0; i < n; ++i) {
     ws_.pinned[i] = model_->fixed[i] || ws_.imposed[i];
     if (!(ValueOf(model_->mass_kg[i]) > 0.0))
@@ -96,28 +108,44 @@ bool Simulator<T>::Step() {
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
-  // 2. Explicit integration, without constraints.
+  // 2. Explicit integration, without constraints: elements, then rigid
+  //    bodies from the force and torque of their elements.
   IntegrateUnconstrained(model_, options_.integrator, dt, par, &ws_);
+  if (!model_->rigid_bodies.empty()) {
+    SumRigidForces(*model_, ws_.force, &ws_.rigid_force, &ws_.rigid_torque);
+    IntegrateRigidBodies(model_, time_s_ + dt, dt, ws_.rigid_force, ws_.rigid_torque, &ws_);
+    PlaceRigidElements(model_);
+    ws_.x_unconstrained = model_->x;
+  }
   // 3. Constraints: imposed displacements and incompressibility.
   std::string error;
   if (!ProjectConstraints(model_, time_s_ + dt, dt, par, options_.constraints.max_sweeps, &ws_, &error)) {
     stop_ = StopReason{steps_, time_s_, "", -1, error, 0.0};
     failure_ = TerminationType::kConstraintFailure;
-    model_->x = ws_.x_previous;
-    model_->v = ws_.v_previous;
+    RestoreStart();
     return false;
   }
   // 4. Velocities include the displacements imposed by the constraints.
   AdjustVelocities(model_, dt, par, &ws_);
+  AdjustRigidVelocities(model_, dt, ws_);
   if (options_.guard.enabled && !CheckStep()) {
-    model_->x = ws_.x_previous;
-    model_->v = ws_.v_previous;
+    RestoreStart();
     failure_ = TerminationType::kUnstable;
     return false;
   }
   ++steps_;
   time_s_ = options_.time_step_s * static_cast<double>(steps_);  // no drift from summing dt
   return true;
+}
+
+template <typename T>
+void Simulator<T>::RestoreStart() {
+  model_->x = ws_.x_previous;
+  model_->v = ws_.v_previous;
+  for (size_t b = 0; b < ws_.rigid_centre_previous.size() && b < model_->rigid_bodies.size(); ++b) {
+    model_->rigid_bodies[b].centre_m = ws_.rigid_centre_previous[b];
+    model_->rigid_bodies[b].orientation = ws_.rigid_orientation_previous[b];
+  }
 }
 
 template <typename T>
@@ -233,6 +261,10 @@ T Simulator<T>::CompartmentVolume(int compartment) const {
 
 template <typename T>
 T Simulator<T>::KineticEnergy(int region) const {
+  for (const RigidBody<T>& b : model_->rigid_bodies)
+    if (b.region == region)
+      return T(0.5) * b.mass_kg * b.velocity_m_per_s.squaredNorm() +
+             T(0.5) * b.angular_velocity_rad_per_s.dot(b.AngularMomentum());
   T e = T(0);
   for (Index i : model_->regions.at(region).elements)
     e += T(0.5) * model_->mass_kg[i] * model_->v.col(i).squaredNorm();

@@ -47,7 +47,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
   // Force fields and the viscous medium: F = m g - c v.
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
   for (int i = 0; i < n; ++i) {
-    Vec3<T> fi = model.mass_kg[i] * model.gravity_m_per_s2;
+    // Gravity on a rigid body acts on its mass at its centre (rigid_step.h).
+    Vec3<T> fi = ws->rigid_owner[i] >= 0 ? Vec3<T>::Zero() : Vec3<T>(model.mass_kg[i] * model.gravity_m_per_s2);
     if (include_damping) fi -= model.damping_N_s_per_m[i] * v_est.col(i);
     f.col(i) = fi;
   }
@@ -81,6 +82,17 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     const Vec3<T> F = -a.k_N_per_m * (Vec3<T>(x.col(a.element)) - target);
     f.col(a.element) += F;
     if (a.target_kind == LinearActuator<T>::TargetKind::kElement) f.col(a.target_element) -= F;
+  }
+  // Elastic links between an element and a point of another surface.
+  for (const ElasticLink<T>& l : model.links) {
+    const Vec3<T> q = T(l.barycentric(0)) * x.col(l.corners[0]) + T(l.barycentric(1)) * x.col(l.corners[1]) +
+                      T(l.barycentric(2)) * x.col(l.corners[2]);
+    const Vec3<T> d = Vec3<T>(x.col(l.element)) - q;
+    const T len = Sqrt(d.squaredNorm());
+    if (ValueOf(len) == 0.0) continue;
+    const Vec3<T> F = -l.k_N_per_m * (len - T(l.rest_length_m)) / len * d;
+    f.col(l.element) += F;
+    for (int k = 0; k < 3; ++k) f.col(l.corners[k]) -= T(l.barycentric(k)) * F;
   }
   // Local shape memory of elastic and muscular regions.
   for (size_t r = 0; r < model.regions.size(); ++r) {

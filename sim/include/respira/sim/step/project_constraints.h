@@ -17,6 +17,7 @@
 // (relative to the outside medium), positive when the content is compressed.
 #include <string>
 
+#include "respira/sim/step/rigid_step.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
 
@@ -133,20 +134,28 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
   const size_t nc = model->compartments.size();
   for (size_t c = 0; c < nc; ++c) ws->pressure_Pa[c] = T(0);
   ws->last_sweeps = 0;
-  if (nc == 0) return true;
-  // One compartment alone is solved exactly by one projection; coupled ones
-  // are swept until all residuals are within tolerance.
+  const bool joints = !model->joints.empty();
+  if (nc == 0 && !joints) return true;
+  double joint_tolerance = 1e300;
+  for (const Joint& j : model->joints) joint_tolerance = std::min(joint_tolerance, j.tolerance_m);
+  // One compartment alone is solved exactly by one projection; coupled
+  // constraints (several compartments, joints) are swept in turn until all
+  // residuals are within tolerance.
   for (int sweep = 0; sweep < max_sweeps; ++sweep) {
     ws->last_sweeps = sweep + 1;
     for (size_t c = 0; c < nc; ++c) {
       if (!ProjectCompartment(model, model->compartments[c], dt, par, ws, &ws->pressure_Pa[c], error))
         return false;
     }
-    if (nc == 1) {
+    if (joints) {
+      ProjectJoints(model, ws);
+      PlaceRigidElements(model);
+    }
+    if (nc == 1 && !joints) {
       ws->residual_m3[0] = 0.0;  // exact up to round-off; measured by the monitors
       return true;
     }
-    bool all_within = true;
+    bool all_within = !joints || JointError(*model) <= joint_tolerance;
     for (size_t c = 0; c < nc; ++c) {
       const Compartment<T>& comp = model->compartments[c];
       ws->residual_m3[c] = ValueOf(CompartmentVolume(model->x, comp, par, &ws->block_sums) -

@@ -45,6 +45,13 @@ struct StepWorkspace {
   std::vector<T> pressure_Pa;
   std::vector<double> residual_m3;
   int last_sweeps = 0;
+  // Rigid bodies: elements slaved to a body, poses at the start of the step,
+  // and whether a joint corrected the body in this step.
+  std::vector<int> rigid_owner;  // body index per element, -1 if none
+  std::vector<Vec3<T>> rigid_force, rigid_torque;
+  std::vector<Vec3<T>> rigid_centre_previous;
+  std::vector<Eigen::Quaternion<T>> rigid_orientation_previous;
+  std::vector<uint8_t> rigid_corrected;
   // Shortest rest edge incident to each element (m), for the stability guard.
   std::vector<double> shortest_edge_m;
   // Region of each element (first one), for messages.

@@ -1,0 +1,261 @@
+#pragma once
+// Muscular regions (section 2.3 of the source paper): an elastic region (its
+// shape memory, shape_memory.h) plus a contraction defined on its contour.
+// "Once the contraction directions on the muscular region contours are
+// defined, target positions for muscular elements can be defined. The LAF
+// could then be activated by varying the stiffness coefficient during the
+// simulation." This header gives the three parts of that sentence:
+//
+//   1. Activation       a(t) in [0, 1]: piecewise-linear events or a smooth
+//                       periodic twitch (contraction, relaxation, rest).
+//   2. ContractionFibres the contraction directions as segments (i, j): mesh
+//                       edges of the region roughly aligned with a fibre
+//                       field, built from a direction field, one constant
+//                       direction, or a pair of attachment rims.
+//   3. AddContractionForces the LAF on each segment, stiffness k(t) = k a(t).
+//
+// Contraction LAF (one segment (i, j), rest length L0 > 0, current vector
+// d = P_i - P_j, L = |d|, u = d / L, contracted length Lc = (1 - c_max) L0):
+//   target_i = P_j + Lc u,        F_i = -k (P_i - target_i) = -k (L - Lc) u
+//   target_j = P_i - Lc u,        F_j = -k (P_j - target_j) = +k (L - Lc) u
+// i.e. each end is pulled towards the point at distance Lc from the other end
+// along the segment. The two LAFs are each other's reaction (F_j = -F_i, both
+// along d), so the forces carry no net force and no net torque. They derive
+// from the energy E = 1/2 k sum_segments (L - Lc)^2 (J): F = -dE/dP. k is in
+// N/m per segment; with a(t) = 0 the force is zero.
+//
+// A segment of zero current length has no direction; it is skipped.
+// Everything is deterministic (fixed-order serial loops) and templated on the
+// scalar T (double, ceres::Jet). No file I/O. Errors of the builders throw
+// std::invalid_argument with a message naming the argument and the cause
+// (this header must not depend on model.h, which will include it).
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "respira/sim/time_function.h"
+#include "respira/sim/types.h"
+
+namespace respira::sim {
+
+// ---------------------------------------------------------------- activation
+
+// A smooth periodic twitch. With s = (t - start_s) mod period_s (a = 0 for
+// t < start_s):
+//   s in [0, Tc):          a = peak (1 - cos(pi s / Tc)) / 2         rises 0 -> peak
+//   s in [Tc, Tc + Tr):    a = peak (1 + cos(pi (s - Tc) / Tr)) / 2  falls peak -> 0
+//   s in [Tc + Tr, period): a = 0                                    rest
+// (Tc = contraction_s, Tr = relaxation_s). a and da/dt are continuous
+// everywhere (C1): the half-cosines have zero slope at both ends. The area
+// of the contraction phase is peak Tc / 2 and that of the relaxation phase
+// peak Tr / 2, so equal durations give equal areas (the paper's Figure 2).
+struct PeriodicActivation {
+  double period_s = 4.0;
+  double contraction_s = 1.0;
+  double relaxation_s = 1.0;
+  double start_s = 0.0;
+  double peak = 1.0;  // 0..1
+};
+
+class Activation {
+ public:
+  enum class Kind { kEvents, kPeriodic };
+  // Always 0 (no events).
+  Activation() = default;
+  // Piecewise-linear events (time_function.h conventions: 0 before the first
+  // event, last value held); values must lie in [0, 1].
+  static Activation Events(PiecewiseLinear events);
+  static Activation Periodic(const PeriodicActivation& p);
+  // Full activation from t = 0 on.
+  static Activation Constant(double value = 1.0) { return Events(PiecewiseLinear::Constant(value)); }
+
+  // Events: valid PiecewiseLinear with values in [0, 1]. Periodic: finite
+  // start_s; period_s, contraction_s, relaxation_s > 0;
+  // contraction_s + relaxation_s <= period_s; peak in [0, 1].
+  bool IsValid(std::string* error) const;
+  // a(t) in [0, 1] (dimensionless). t_s in seconds.
+  double operator()(double t_s) const;
+
+  Kind kind() const { return kind_; }
+  const PiecewiseLinear& events() const { return events_; }
+  const PeriodicActivation& periodic() const { return periodic_; }
+
+ private:
+  Kind kind_ = Kind::kEvents;
+  PiecewiseLinear events_;
+  PeriodicActivation periodic_;
+};
+
+// ---------------------------------------------------------------- fibres
+
+// The contraction segments of one muscular region. segments[s] = (i, j) are
+// global element indices with i < j, sorted by (i, j); rest_length_m[s] is
+// the rest length L0 (m) and contracted_length_m[s] = (1 - max_contraction)
+// L0 the length the activated LAF pulls towards.
+struct ContractionFibres {
+  std::vector<std::pair<Index, Index>> segments;
+  std::vector<double> rest_length_m;
+  std::vector<double> contracted_length_m;
+  double max_contraction = 0.3;  // fraction of the rest length, in [0, 1)
+
+  size_t size() const { return segments.size(); }
+  // Sizes agree, indices in [0, num_elements) and distinct, lengths finite
+  // and > 0, Lc = (1 - max_contraction) L0 within 1e-12 relative.
+  bool IsValid(Index num_elements, std::string* error) const;
+};
+
+struct FibreOptions {
+  // An edge is a fibre segment when |cos(edge, fibre direction)| >= this.
+  // 0.8: within about 37 degrees, which on a triangulated surface keeps
+  // roughly one edge line in three (a triangle fan has edge lines every
+  // 60 degrees, so every node has an edge within 30 degrees of any direction).
+  double min_abs_cos = 0.8;
+  double max_contraction = 0.3;  // physiological: sarcomeres shorten by ~30%
+};
+
+// The undirected edges of F (global indices), each once as (min, max), sorted.
+std::vector<std::pair<Index, Index>> UniqueEdges(const Triangles& F);
+
+// Fibres from a direction field: direction is 3 by elements.size(), one
+// vector per region node in the order of `elements` (need not be unit; a zero
+// vector means "no direction here"). Fibre directions are axial (u and -u are
+// the same fibre), so an edge (i, j) is tested against the sign-aligned mean
+// of its two end directions, normalised: it is kept when
+// |cos(P_j - P_i, fibre)| >= options.min_abs_cos. Edges whose two ends have
+// no direction are not kept. X: rest positions (3 by #elements, m); every
+// corner of F must be in `elements`. Throws std::invalid_argument.
+ContractionFibres FibresFromDirectionField(const Matrix3X<double>& X, const std::vector<Index>& elements,
+                                           const Triangles& F, const Matrix3X<double>& direction,
+                                           const FibreOptions& options = {});
+// One constant direction for the whole region (compared with the edges as
+// is, not projected on the surface).
+ContractionFibres FibresFromDirection(const Matrix3X<double>& X, const Triangles& F,
+                                      const Eigen::Vector3d& direction, const FibreOptions& options = {});
+
+// The fibre direction field of a muscle stretched between two attachment
+// rims A and B (global element indices, e.g. the tendon ends of a spindle-
+// shaped biceps): at region node i, with a(i) and b(i) the elements of rim A
+// and rim B nearest to P_i (Euclidean; ties to the lower index),
+//   w_i = P_b(i) - P_a(i),   n_i = vertex normal (sum of incident face area vectors)
+//   d_i = (w_i - (w_i . n^_i) n^_i) / |...|     tangent-plane projection, unit.
+// Why nearest points and the tangent plane: fibres run on the contour, from
+// one attachment to the other; using the nearest rim points (not the rim
+// centroids) lets fibres fan out on broad attachments, and the projection
+// makes them follow the surface (meridians on a spindle) instead of cutting
+// the caps, so the caps near the tendons contract too. Where the projection
+// is degenerate (|tangent part| < 0.1 |w|: the pole of a spindle, where all
+// meridians meet) the node gets a zero vector and its edges are judged by
+// their other end. Returns 3 by elements.size(). Throws std::invalid_argument
+// for empty rims or indices that are not region elements.
+Matrix3X<double> RimDirectionField(const Matrix3X<double>& X, const std::vector<Index>& elements,
+                                   const Triangles& F, const std::vector<Index>& rim_a,
+                                   const std::vector<Index>& rim_b);
+// FibresFromDirectionField(X, elements, F, RimDirectionField(...), options).
+ContractionFibres FibresFromRims(const Matrix3X<double>& X, const std::vector<Index>& elements,
+                                 const Triangles& F, const std::vector<Index>& rim_a,
+                                 const std::vector<Index>& rim_b, const FibreOptions& options = {});
+
+// ---------------------------------------------------------------- forces
+
+// Adds the contraction LAFs (formula at the top) of all segments with
+// stiffness k_N_per_m (already multiplied by the activation) to *force
+// (3 by #elements, N). x: positions, 3 by #elements (m). Serial, fixed order.
+template <typename T>
+void AddContractionForces(const Matrix3X<T>& x, const ContractionFibres& fibres, const T& k_N_per_m,
+                          Matrix3X<T>* force) {
+  // With double and k = 0 there is nothing to add. Not for Jets: at k = 0
+  // the derivative dF/dk = -(L - Lc) u is not zero.
+  if constexpr (std::is_same_v<T, double>) {
+    if (k_N_per_m == 0.0) return;
+  }
+  const size_t ns = fibres.segments.size();
+  for (size_t s = 0; s < ns; ++s) {
+    const Index i = fibres.segments[s].first, j = fibres.segments[s].second;
+    const Vec3<T> d = x.col(i) - x.col(j);
+    const T L2 = d.squaredNorm();
+    if (!(ValueOf(L2) > 0.0)) continue;  // no direction
+    const T L = Sqrt(L2);
+    const Vec3<T> f = (-k_N_per_m * (L - T(fibres.contracted_length_m[s])) / L) * d;
+    force->col(i) += f;
+    force->col(j) -= f;
+  }
+}
+
+// E = 1/2 k sum_s (L_s - Lc_s)^2 (J), the energy whose negative gradient is
+// AddContractionForces.
+template <typename T>
+T ContractionEnergy(const Matrix3X<T>& x, const ContractionFibres& fibres, const T& k_N_per_m) {
+  T e = T(0);
+  for (size_t s = 0; s < fibres.segments.size(); ++s) {
+    const Vec3<T> d = x.col(fibres.segments[s].first) - x.col(fibres.segments[s].second);
+    const T stretch = Sqrt(d.squaredNorm()) - T(fibres.contracted_length_m[s]);
+    e += stretch * stretch;
+  }
+  return T(0.5) * k_N_per_m * e;
+}
+
+// ---------------------------------------------------------------- the model's entry
+
+// One muscular region's contraction, as Model<T>::muscles will hold it.
+// region: the name of the muscular region (its shape memory gives the
+// elasticity); k_N_per_m: the peak stiffness per segment, reached at a = 1.
+template <typename T>
+struct MuscleContraction {
+  std::string region;
+  ContractionFibres fibres;
+  T k_N_per_m = T(0);
+  Activation activation;
+};
+
+// k(t) = k_N_per_m a(t), N/m.
+template <typename T>
+T ContractionStiffness(const MuscleContraction<T>& m, double t_s) {
+  return m.k_N_per_m * T(m.activation(t_s));
+}
+
+// The forces of one muscle at time t_s: AddContractionForces with k(t).
+template <typename T>
+void AddMuscleContractionForces(const MuscleContraction<T>& m, const Matrix3X<T>& x, double t_s,
+                                Matrix3X<T>* force) {
+  AddContractionForces(x, m.fibres, ContractionStiffness(m, t_s), force);
+}
+
+// For CastModel: the same muscle in scalar U (k with zero derivative part).
+template <typename U>
+MuscleContraction<U> CastMuscleContraction(const MuscleContraction<double>& m) {
+  MuscleContraction<U> out;
+  out.region = m.region;
+  out.fibres = m.fibres;
+  out.k_N_per_m = U(m.k_N_per_m);
+  out.activation = m.activation;
+  return out;
+}
+
+// ---------------------------------------------------------------- measurements
+
+// The fibre axis: the unit principal direction of the segments, i.e. the
+// eigenvector of the largest eigenvalue of sum_s d_s d_s^T / |d_s| (each
+// segment weighted by its length), at positions x. Sign: its largest
+// component is positive. Zero vector if there is no segment.
+Eigen::Vector3d FibreAxis(const Matrix3X<double>& x, const ContractionFibres& fibres);
+
+// Extent (m) of the listed elements projected on `axis` (normalised here):
+// max_e (x_e . a) - min_e (x_e . a). The muscle's length along its fibres with
+// axis = FibreAxis, its width across them with a perpendicular axis. 0 for no
+// element.
+template <typename T>
+double ExtentAlongAxis(const Matrix3X<T>& x, const std::vector<Index>& elements, const Eigen::Vector3d& axis) {
+  if (elements.empty()) return 0.0;
+  const Eigen::Vector3d a = axis.normalized();
+  double lo = 0.0, hi = 0.0;
+  for (size_t k = 0; k < elements.size(); ++k) {
+    const Index e = elements[k];
+    const double p = ValueOf(x(0, e)) * a.x() + ValueOf(x(1, e)) * a.y() + ValueOf(x(2, e)) * a.z();
+    if (k == 0 || p < lo) lo = p;
+    if (k == 0 || p > hi) hi = p;
+  }
+  return hi - lo;
+}
+
+}  // namespace respira::sim
