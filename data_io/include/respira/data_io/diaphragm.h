@@ -31,17 +31,20 @@
 // at least max_gap_m thick; this drops thin dark gaps (noise, fat lines) and
 // keeps the floor of the lungs. Air outside the body above an up-facing skin
 // surface (e.g. the shoulders) also passes this test: crop the image or use
-// largest_component_only.
+// largest_component_only. Image noise tilts vertical walls (body outline,
+// sides of the lungs) so that some of their facets face slightly up: raise
+// min_up_component (e.g. 0.3) for noisy images.
 //
 // Apex. apex_ras_m is the maximum of a least-squares quadratic height fit
-// s = a + b r + c a + d r^2 + e r a + f a^2 (r, a: the R and A coordinates)
+// z = c0 + c1 x + c2 y + c3 x^2 + c4 x y + c5 y^2 (x, y, z: R, A, S)
 // to the dome vertices lying within max(apex_fit_band_m, 2 x the largest voxel
 // edge) below the highest vertex: a sub-voxel estimate of the highest point
 // that does not depend on which staircase vertex happens to be highest. If
 // the fit is not a cap (Hessian not negative definite, its maximum lies
 // outside the fitted vertices' R-A bounding box, or more than one (largest)
 // voxel edge above the highest vertex, as when the image cuts the dome),
-// apex_ras_m is the highest vertex. highest_vertex_ras_m is always the raw highest vertex.
+// apex_ras_m is the highest vertex. highest_vertex_ras_m is always the raw
+// highest vertex.
 #include <cstdint>
 #include <limits>
 #include <string>
