@@ -48,7 +48,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
   for (int i = 0; i < n; ++i) {
     // Gravity on a rigid body acts on its mass at its centre (rigid_step.h).
-    Vec3<T> fi = ws->rigid_owner[i] >= 0 ? Vec3<T>::Zero() : Vec3<T>(model.mass_kg[i] * model.gravity_m_per_s2);
+    const bool rigid = !ws->rigid_owner.empty() && ws->rigid_owner[i] >= 0;
+    Vec3<T> fi = rigid ? Vec3<T>::Zero() : Vec3<T>(model.mass_kg[i] * model.gravity_m_per_s2);
     if (include_damping) fi -= model.damping_N_s_per_m[i] * v_est.col(i);
     f.col(i) = fi;
   }
