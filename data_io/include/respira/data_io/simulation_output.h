@@ -1,0 +1,98 @@
+#pragma once
+// The files of a simulation run, written while sim::Simulator::Run goes:
+//
+//   DIR/monitors.csv        one row per monitor sample; header =
+//                           Simulator::MonitorColumns() (units in the names),
+//                           values printed "%.17g" (round-trip exact)
+//   DIR/frames/frame_NNNNNN.vtp   the elements (points) and every region's
+//                           triangles, with point data velocity_m_per_s,
+//                           displacement_m (from rest) and fixed (0/1)
+//   DIR/simulation.pvd      the frames with their physical time (s), for ParaView
+//   DIR/summary.json        the run's summary (see WriteSummaryJson)
+//
+//   SimulationOutput out(dir, monitor_every, frame_every);
+//   options.monitor_every_n_steps = SimulationOutput::ObserverInterval(monitor_every, frame_every);
+//   sim::Simulator<double> s(&model, options);
+//   auto summary = s.Run([&](const auto& s) { out.Observe(s); return true; });
+//   out.Finish(s, summary, scene_path);
+//
+// Atomicity: monitors.csv is streamed into "monitors.csv.partial" and renamed
+// to its final name by Finish; frames, the .pvd and summary.json are each
+// written to a temporary file and renamed. So an interrupted run never leaves
+// a half-written file under a final name (the .pvd is rewritten after every
+// frame, so ParaView can open a run in progress). summary.json is written
+// last: its presence means the run's outputs are complete.
+//
+// After an unstable run the simulator holds the last good state: Finish
+// records it (a last monitor row and frame, if not already written), so the
+// monitors end at the last good step.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "respira/data_io/vtk_output.h"
+#include "respira/sim/simulator.h"
+
+namespace respira::data_io {
+
+class SimulationOutput {
+ public:
+  // Creates DIR and DIR/frames. monitor_every_n_steps: a CSV row every this
+  // many steps (0: only the first and the last state). frame_every_n_steps:
+  // a VTK frame every this many steps (0: first and last only; < 0: no frames).
+  // Throws IoError if the directory or files cannot be created.
+  SimulationOutput(const std::string& directory, int monitor_every_n_steps, int frame_every_n_steps);
+  ~SimulationOutput();  // removes monitors.csv.partial if Finish was not reached
+  SimulationOutput(const SimulationOutput&) = delete;
+  SimulationOutput& operator=(const SimulationOutput&) = delete;
+
+  // The observer interval the simulator must use so that Observe sees every
+  // step at which a row or a frame is due: gcd of the two (ignoring 0 / < 0).
+  static int ObserverInterval(int monitor_every_n_steps, int frame_every_n_steps);
+
+  // Records the simulator's current state: a CSV row if simulator.steps() is
+  // a multiple of monitor_every_n_steps (or is 0), a frame likewise. Calling
+  // it twice at the same step writes nothing new.
+  void Observe(const sim::Simulator<double>& simulator);
+
+  // Records the final state (if not yet recorded), closes and renames
+  // monitors.csv, writes the .pvd and summary.json. Stale frame files of an
+  // earlier run in the same directory (frame numbers past this run's last) are
+  // removed. `scene` is stored in summary.json ("scene").
+  void Finish(const sim::Simulator<double>& simulator, const sim::SimulationSummary& summary,
+              const std::string& scene);
+
+  const std::string& directory() const { return directory_; }
+  std::string monitors_path() const { return directory_ + "/monitors.csv"; }
+  std::string pvd_path() const { return directory_ + "/simulation.pvd"; }
+  std::string summary_path() const { return directory_ + "/summary.json"; }
+  int frames_written() const { return static_cast<int>(frames_.size()); }
+  int64_t rows_written() const { return rows_; }
+
+ private:
+  void WriteRow(const sim::Simulator<double>& s);
+  void WriteFrame(const sim::Simulator<double>& s);
+
+  std::string directory_;
+  int monitor_every_;
+  int frame_every_;
+  std::FILE* csv_ = nullptr;
+  bool header_written_ = false;
+  bool finished_ = false;
+  int64_t last_row_step_ = -1;
+  int64_t last_frame_step_ = -1;
+  int64_t rows_ = 0;
+  std::vector<PvdEntry> frames_;
+};
+
+// The summary.json text (pretty JSON): steps, nodes, threads, integrator,
+// wall_time_s (stepping alone), simulated_time_s, time_step_s,
+// critical_time_step_s, termination_type, message, warnings, stop_reason
+// ({step, time_s, region, element, what, suggested_time_step_s} or null),
+// final_volumes_m3 {regions: {name: m3} (closed regions), compartments:
+// {name: m3}}, final_pressures_Pa {compartment: Pa}, and the outputs
+// (file names relative to the summary). Pure: no I/O.
+std::string SummaryJson(const sim::Simulator<double>& simulator, const sim::SimulationSummary& summary,
+                        const std::string& scene, int64_t monitor_rows, int frames);
+
+}  // namespace respira::data_io

@@ -1,0 +1,527 @@
+// JSON scene -> sim::Model. See respira/data_io/scene.h and docs/SCENE_FORMAT.md.
+//
+// The parser walks the document once, in a fixed order (simulation,
+// environment, regions, compartments, loads, constraints, monitors, output),
+// and feeds a sim::ModelBuilder. Every check that the builder would make late
+// (in Build) and that can be attributed to one JSON item is made here first,
+// so that the message points at that item; the remaining sim::ModelError
+// messages name a region / load / compartment and are mapped back to its
+// JSON pointer.
+#include "respira/data_io/scene.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "respira/data_io/atomic_file.h"
+#include "respira/data_io/mesh_checks.h"
+#include "respira/data_io/mesh_io.h"
+#include "respira/sim/builder.h"
+#include "scene/json_node.h"
+
+namespace respira::data_io {
+
+namespace {
+
+using scene_internal::Json;
+using scene_internal::Node;
+namespace fs = std::filesystem;
+
+// Names become CSV column prefixes ("sphere.volume_m3") and JSON keys: keep
+// them to characters that need no quoting anywhere.
+std::string ParseName(const Node& n) {
+  const std::string s = n.String();
+  if (s.empty() || s.size() > 64) n.Fail("a name must have 1 to 64 characters");
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'))
+      n.Fail("invalid name \"" + s + "\": use letters, digits, '_' and '-' only");
+  return s;
+}
+
+sim::PiecewiseLinear ParseEvents(const Node& n) {
+  const size_t count = n.ArraySize();
+  if (count == 0) n.Fail("expected at least one [time_s, factor] event");
+  std::vector<sim::TimeEvent> events;
+  for (size_t i = 0; i < count; ++i) {
+    const Node e = n.At(i);
+    if (!e.is_array() || e.json().size() != 2)
+      e.Fail("expected an event [time_s, factor]");
+    events.push_back({e.At(0).Number(), e.At(1).Number()});
+    if (i > 0 && events[i].time_s < events[i - 1].time_s)
+      e.At(0).Fail("event times must not decrease (" + Node::Format(events[i].time_s) + " s after " +
+                   Node::Format(events[i - 1].time_s) + " s)");
+  }
+  return sim::PiecewiseLinear(std::move(events));
+}
+
+struct RegionEntry {
+  std::string name;
+  std::string pointer;
+  Mesh mesh_m;  // in metres
+  std::string mesh_label;  // file name or "inline mesh", for messages
+  bool closed = false;      // closed, manifold, consistently oriented
+};
+
+class SceneParser {
+ public:
+  SceneParser(std::string file, fs::path base_dir) : file_(std::move(file)), base_dir_(std::move(base_dir)) {}
+
+  Scene Parse(const Json& root_json) {
+    const Node root(root_json, "", &file_);
+    root.Keys({"format", "version", "description", "simulation", "environment", "regions", "compartments",
+               "loads", "constraints", "monitors", "output"});
+    const Node format = root.Required("format");
+    if (format.String() != "respira-scene")
+      format.Fail("expected \"respira-scene\", got \"" + format.String() + "\"");
+    const Node version = root.Required("version");
+    if (version.Integer(0, 1 << 30) != kSceneFormatVersion)
+      version.Fail("unsupported version " + std::to_string(version.Integer(0, 1 << 30)) +
+                   " (this respira reads version " + std::to_string(kSceneFormatVersion) + ")");
+    if (auto d = root.Optional("description")) d->String();
+
+    Scene scene;
+    scene.source = file_;
+    ParseSimulation(root.Required("simulation"), &scene);
+    if (auto env = root.Optional("environment")) ParseEnvironment(*env);
+    ParseRegions(root.Required("regions"));
+    if (auto c = root.Optional("compartments")) ParseCompartments(*c);
+    if (auto l = root.Optional("loads")) ParseLoads(*l);
+    if (auto c = root.Optional("constraints")) ParseConstraints(*c);
+    if (auto m = root.Optional("monitors")) ParseMonitors(*m);
+    if (auto o = root.Optional("output")) {
+      o->Keys({"directory"});
+      if (auto d = o->Optional("directory")) {
+        const std::string dir = d->String();
+        if (dir.empty()) d->Fail("expected a non-empty directory");
+        scene.output_directory = Resolve(dir).string();
+      }
+    }
+    try {
+      scene.model = builder_.Build();
+    } catch (const sim::ModelError& e) {
+      throw IoError(file_, PointerForModelError(e.what()), e.what());
+    }
+    return scene;
+  }
+
+ private:
+  fs::path Resolve(const std::string& p) const {
+    const fs::path path(p);
+    if (path.is_absolute() || base_dir_.empty()) return path;
+    return base_dir_ / path;
+  }
+
+  void ParseSimulation(const Node& n, Scene* scene) {
+    n.Keys({"time_step_s", "duration_s", "integrator", "threads", "monitor_every_n_steps",
+            "frame_every_n_steps", "max_constraint_sweeps", "stability_guard"});
+    sim::SimulationOptions& o = scene->options;
+    o.time_step_s = n.Required("time_step_s").Positive();
+    o.duration_s = n.Required("duration_s").NonNegative();
+    if (o.duration_s / o.time_step_s > 1e12)
+      n.Child("duration_s").Fail("duration_s / time_step_s is absurdly large (more than 1e12 steps)");
+    if (auto i = n.Optional("integrator")) {
+      if (!sim::IntegratorTypeFromString(i->String(), &o.integrator))
+        i->Fail("unknown integrator \"" + i->String() + "\" (expected symplectic_euler or velocity_verlet)");
+    }
+    if (auto t = n.Optional("threads")) o.threads = static_cast<int>(t->Integer(1, 1024));
+    if (auto m = n.Optional("monitor_every_n_steps")) o.monitor_every_n_steps = static_cast<int>(m->Integer(0, 1 << 30));
+    scene->frame_every_n_steps = 100;
+    if (auto f = n.Optional("frame_every_n_steps")) scene->frame_every_n_steps = static_cast<int>(f->Integer(0, 1 << 30));
+    if (auto s = n.Optional("max_constraint_sweeps"))
+      o.constraints.max_sweeps = static_cast<int>(s->Integer(1, 1 << 20));
+    if (auto g = n.Optional("stability_guard")) {
+      g->Keys({"enabled", "max_fraction_of_edge"});
+      if (auto e = g->Optional("enabled")) o.guard.enabled = e->Bool();
+      if (auto f = g->Optional("max_fraction_of_edge")) o.guard.max_fraction_of_edge = f->Positive();
+    }
+    std::string error;
+    if (!o.IsValid(&error)) n.Fail(error);
+  }
+
+  void ParseEnvironment(const Node& n) {
+    n.Keys({"gravity_m_per_s2"});
+    if (auto g = n.Optional("gravity_m_per_s2")) builder_.SetGravity(g->Vector3());
+  }
+
+  // ---- regions
+
+  Mesh ParseMesh(const Node& n, std::string* label) {
+    if (n.Has("file"))
+      n.Keys({"file", "units"});
+    else
+      n.Keys({"vertices", "triangles", "units"});
+    const Node units = n.Required("units");
+    const auto unit = LengthUnitFromString(units.String());
+    if (!unit) units.Fail("unknown length unit \"" + units.String() + "\" (expected \"m\" or \"mm\")");
+    Mesh mesh;
+    if (n.Has("file")) {
+      const Node f = n.Child("file");
+      const std::string name = f.String();
+      if (name.empty()) f.Fail("expected a file name");
+      const fs::path path = Resolve(name);
+      *label = name;
+      try {
+        mesh = ReadMesh(path.string(), *unit);
+      } catch (const IoError& e) {
+        f.Fail(e.what());
+      }
+    } else {
+      if (!n.Has("vertices")) n.Fail("missing required key \"file\" (or \"vertices\" and \"triangles\")");
+      *label = "inline mesh";
+      const Node vs = n.Required("vertices");
+      const Node ts = n.Required("triangles");
+      const size_t nv = vs.ArraySize(), nt = ts.ArraySize();
+      mesh.unit = *unit;
+      mesh.V.resize(static_cast<Eigen::Index>(nv), 3);
+      for (size_t i = 0; i < nv; ++i) mesh.V.row(static_cast<Eigen::Index>(i)) = vs.At(i).Vector3().transpose();
+      mesh.F.resize(static_cast<Eigen::Index>(nt), 3);
+      for (size_t f = 0; f < nt; ++f) {
+        const Node t = ts.At(f);
+        if (!t.is_array() || t.json().size() != 3) t.Fail("expected a triangle [i, j, k]");
+        for (int k = 0; k < 3; ++k) {
+          const Node idx = t.At(static_cast<size_t>(k));
+          if (nv == 0) idx.Fail("vertex index refers to an empty vertex list");
+          mesh.F(static_cast<Eigen::Index>(f), k) =
+              static_cast<int>(idx.Integer(0, static_cast<long long>(nv) - 1));
+        }
+      }
+    }
+    if (mesh.F.rows() == 0) n.Fail("the mesh has no triangles");
+    return mesh.InMetres();
+  }
+
+  void ParseRegions(const Node& n) {
+    const size_t count = n.ArraySize();
+    if (count == 0) n.Fail("expected at least one region");
+    for (size_t i = 0; i < count; ++i) {
+      const Node r = n.At(i);
+      r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "damping_N_s_per_m", "closed",
+              "share_tolerance_m"});
+      RegionEntry entry;
+      entry.pointer = r.pointer();
+      entry.name = ParseName(r.Required("name"));
+      for (const RegionEntry& other : regions_)
+        if (other.name == entry.name) r.Child("name").Fail("a region named \"" + entry.name + "\" already exists");
+      sim::RegionParameters p;
+      if (auto k = r.Optional("kind")) {
+        if (!sim::RegionKindFromString(k->String(), &p.kind))
+          k->Fail("unknown region kind \"" + k->String() + "\" (expected rigid, elastic, muscular or layer)");
+      }
+      p.mass_kg = r.Required("mass_kg").Positive();
+      if (p.kind == sim::RegionKind::kElastic || p.kind == sim::RegionKind::kMuscular)
+        p.k_elasticity_N_per_m = r.Required("k_elasticity_N_per_m").NonNegative();
+      else if (auto k = r.Optional("k_elasticity_N_per_m"))
+        k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") +
+                sim::RegionKindToString(p.kind));
+      if (auto d = r.Optional("damping_N_s_per_m")) p.damping_N_s_per_m = d->NonNegative();
+      if (auto c = r.Optional("closed")) p.require_closed = c->Bool();
+      if (auto s = r.Optional("share_tolerance_m")) p.share_tolerance_m = s->NonNegative();
+      const Node mesh_node = r.Required("mesh");
+      entry.mesh_m = ParseMesh(mesh_node, &entry.mesh_label);
+      const MeshReport report = CheckMesh(entry.mesh_m);
+      entry.closed = report.closed && report.manifold && report.oriented;
+      if (p.require_closed) RequireClosed(entry, "the region has \"closed\": true");
+      try {
+        builder_.AddRegion(entry.name, entry.mesh_m.V, entry.mesh_m.F, p);
+      } catch (const sim::ModelError& e) {
+        r.Fail(e.what());
+      }
+      regions_.push_back(std::move(entry));
+    }
+  }
+
+  void RequireClosed(const RegionEntry& entry, const std::string& why) const {
+    try {
+      RequireClosedManifold(entry.mesh_m, entry.mesh_label);
+    } catch (const IoError& e) {
+      throw IoError(file_, entry.pointer + "/mesh", std::string(e.what()) + " (required because " + why + ")");
+    }
+  }
+
+  int RegionIndex(const Node& n) const {
+    const std::string name = n.String();
+    for (size_t r = 0; r < regions_.size(); ++r)
+      if (regions_[r].name == name) return static_cast<int>(r);
+    n.Fail("no region named \"" + name + "\"");
+  }
+
+  // ---- compartments
+
+  void ParseCompartments(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node c = n.At(i);
+      c.Keys({"name", "regions", "tolerance_relative"});
+      const std::string name = ParseName(c.Required("name"));
+      if (compartment_ptr_.count(name)) c.Child("name").Fail("a compartment named \"" + name + "\" already exists");
+      compartment_ptr_[name] = c.pointer();
+      const Node rs = c.Required("regions");
+      const size_t nr = rs.ArraySize();
+      if (nr == 0) rs.Fail("expected at least one region name");
+      std::vector<std::string> names;
+      for (size_t k = 0; k < nr; ++k) {
+        const int r = RegionIndex(rs.At(k));
+        if (std::count(names.begin(), names.end(), regions_[r].name))
+          rs.At(k).Fail("region \"" + regions_[r].name + "\" is listed twice");
+        names.push_back(regions_[r].name);
+      }
+      if (nr == 1)
+        RequireClosed(regions_[RegionIndex(rs.At(0))], "it is the contour of compartment \"" + name + "\"");
+      double tol = 1e-12;
+      if (auto t = c.Optional("tolerance_relative")) tol = t->Positive();
+      try {
+        builder_.AddCompartment(name, names, tol);
+      } catch (const sim::ModelError& e) {
+        c.Fail(e.what());
+      }
+    }
+  }
+
+  // ---- element selections
+
+  std::vector<sim::Index> ParseSelection(const Node& n) const {
+    n.Keys({"region", "vertices", "within_sphere", "within_box", "above_z_m", "below_z_m"});
+    if (n.json().empty()) n.Fail("an empty selection: give a region, vertices or a geometric filter");
+    std::vector<sim::Index> candidates;
+    int region = -1;
+    if (auto r = n.Optional("region")) region = RegionIndex(*r);
+    if (auto vs = n.Optional("vertices")) {
+      if (region < 0) vs->Fail("vertex indices need a \"region\" (they are indices into its mesh)");
+      const auto& elements = builder_.RegionElements(region);
+      const size_t count = vs->ArraySize();
+      if (count == 0) vs->Fail("expected at least one vertex index");
+      for (size_t i = 0; i < count; ++i)
+        candidates.push_back(elements[static_cast<size_t>(
+            vs->At(i).Integer(0, static_cast<long long>(elements.size()) - 1))]);
+    } else if (region >= 0) {
+      candidates = builder_.RegionElements(region);
+    } else {
+      for (sim::Index e = 0; e < builder_.num_elements(); ++e) candidates.push_back(e);
+    }
+    // Geometric filters, on rest positions in metres; all given filters apply.
+    std::vector<std::function<bool(const Eigen::Vector3d&)>> filters;
+    if (auto s = n.Optional("within_sphere")) {
+      s->Keys({"centre_m", "radius_m"});
+      const Eigen::Vector3d c = s->Required("centre_m").Vector3();
+      const double r = s->Required("radius_m").Positive();
+      filters.push_back([c, r](const Eigen::Vector3d& p) { return (p - c).norm() <= r; });
+    }
+    if (auto b = n.Optional("within_box")) {
+      b->Keys({"min_m", "max_m"});
+      const Eigen::Vector3d lo = b->Required("min_m").Vector3();
+      const Eigen::Vector3d hi = b->Required("max_m").Vector3();
+      if ((lo.array() > hi.array()).any()) b->Fail("min_m must not exceed max_m in any coordinate");
+      filters.push_back([lo, hi](const Eigen::Vector3d& p) {
+        return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+      });
+    }
+    if (auto a = n.Optional("above_z_m")) {
+      const double z = a->Number();
+      filters.push_back([z](const Eigen::Vector3d& p) { return p.z() >= z; });
+    }
+    if (auto a = n.Optional("below_z_m")) {
+      const double z = a->Number();
+      filters.push_back([z](const Eigen::Vector3d& p) { return p.z() <= z; });
+    }
+    std::set<sim::Index> chosen;
+    for (sim::Index e : candidates) {
+      bool ok = true;
+      for (const auto& f : filters) ok = ok && f(builder_.Position(e));
+      if (ok) chosen.insert(e);
+    }
+    if (chosen.empty()) n.Fail("the selection contains no element");
+    return std::vector<sim::Index>(chosen.begin(), chosen.end());
+  }
+
+  std::string ItemName(const Node& item, const char* prefix, size_t i,
+                       std::map<std::string, std::string>* pointers) {
+    std::string name = std::string(prefix) + "_" + std::to_string(i);
+    if (auto nn = item.Optional("name")) name = ParseName(*nn);
+    if (pointers->count(name)) item.Fail("another item is already named \"" + name + "\"");
+    (*pointers)[name] = item.pointer();
+    return name;
+  }
+
+  // ---- loads
+
+  void ParseLoads(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node l = n.At(i);
+      const std::string type = l.Required("type").String();
+      if (type == "local_force") {
+        l.Keys({"type", "name", "elements", "force_N", "total_force_N", "events"});
+        sim::LocalForce f;
+        f.name = ItemName(l, "load", i, &load_ptr_);
+        f.elements = ParseSelection(l.Required("elements"));
+        if (l.Has("force_N") == l.Has("total_force_N"))
+          l.Fail("give exactly one of \"force_N\" (on each element) and \"total_force_N\" (shared equally)");
+        if (auto fn = l.Optional("force_N")) f.force_N = fn->Vector3();
+        if (auto fn = l.Optional("total_force_N"))
+          f.force_N = fn->Vector3() / static_cast<double>(f.elements.size());
+        if (auto e = l.Optional("events")) f.factor = ParseEvents(*e);
+        builder_.AddLocalForce(std::move(f));
+      } else if (type == "pressure") {
+        l.Keys({"type", "name", "region", "pressure_Pa", "events"});
+        const std::string name = ItemName(l, "load", i, &load_ptr_);
+        const Node rn = l.Required("region");
+        const int r = RegionIndex(rn);
+        if (!regions_[r].closed)
+          rn.Fail("a pressure load needs a closed surface; region \"" + regions_[r].name + "\" is not closed");
+        const double p = l.Required("pressure_Pa").Number();
+        sim::PiecewiseLinear factor = sim::PiecewiseLinear::Constant();
+        if (auto e = l.Optional("events")) factor = ParseEvents(*e);
+        builder_.AddPressureLoad(name, regions_[r].name, p, factor);
+      } else {
+        l.Child("type").Fail("unknown load type \"" + type + "\" (expected local_force or pressure)");
+      }
+    }
+  }
+
+  // ---- constraints
+
+  void ParseConstraints(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node c = n.At(i);
+      const std::string type = c.Required("type").String();
+      if (type == "fixed") {
+        c.Keys({"type", "name", "elements"});
+        ItemName(c, "constraint", i, &constraint_ptr_);
+        builder_.Fix(ParseSelection(c.Required("elements")));
+      } else if (type == "imposed_displacement") {
+        c.Keys({"type", "name", "elements", "displacement_m", "events"});
+        sim::ImposedDisplacement d;
+        d.name = ItemName(c, "constraint", i, &constraint_ptr_);
+        d.elements = ParseSelection(c.Required("elements"));
+        d.displacement_m = c.Required("displacement_m").Vector3();
+        if (auto e = c.Optional("events")) d.factor = ParseEvents(*e);
+        builder_.AddImposedDisplacement(std::move(d));
+      } else {
+        c.Child("type").Fail("unknown constraint type \"" + type + "\" (expected fixed or imposed_displacement)");
+      }
+    }
+  }
+
+  // ---- monitors
+
+  void ParseMonitors(const Node& n) {
+    n.Keys({"track"});
+    auto track = n.Optional("track");
+    if (!track) return;
+    const size_t count = track->ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node t = track->At(i);
+      t.Keys({"name", "region", "vertex", "nearest_to_m"});
+      const std::string name = ParseName(t.Required("name"));
+      if (tracked_ptr_.count(name)) t.Child("name").Fail("another tracked element is named \"" + name + "\"");
+      tracked_ptr_[name] = t.pointer();
+      int region = -1;
+      if (auto r = t.Optional("region")) region = RegionIndex(*r);
+      if (t.Has("vertex") == t.Has("nearest_to_m")) t.Fail("give exactly one of \"vertex\" and \"nearest_to_m\"");
+      sim::Index element = -1;
+      if (auto v = t.Optional("vertex")) {
+        if (region < 0) v->Fail("a vertex index needs a \"region\" (it is an index into its mesh)");
+        const auto& elements = builder_.RegionElements(region);
+        element = elements[static_cast<size_t>(v->Integer(0, static_cast<long long>(elements.size()) - 1))];
+      } else {
+        const Eigen::Vector3d p = t.Child("nearest_to_m").Vector3();
+        double best = std::numeric_limits<double>::infinity();
+        auto consider = [&](sim::Index e) {
+          const double d = (builder_.Position(e) - p).squaredNorm();
+          if (d < best || (d == best && e < element)) {
+            best = d;
+            element = e;
+          }
+        };
+        if (region >= 0)
+          for (sim::Index e : builder_.RegionElements(region)) consider(e);
+        else
+          for (sim::Index e = 0; e < builder_.num_elements(); ++e) consider(e);
+      }
+      builder_.Track(name, element);
+    }
+  }
+
+  // sim::ModelError messages start with "region 'x'", "compartment 'x'",
+  // "local force 'x'", ...: map them to the JSON item.
+  std::string PointerForModelError(const std::string& message) const {
+    auto quoted = [&](const std::string& prefix) -> std::optional<std::string> {
+      if (message.rfind(prefix + " '", 0) != 0) return std::nullopt;
+      const size_t b = prefix.size() + 2, e = message.find('\'', b);
+      if (e == std::string::npos) return std::nullopt;
+      return message.substr(b, e - b);
+    };
+    if (auto n = quoted("region"))
+      for (const RegionEntry& r : regions_)
+        if (r.name == *n) return r.pointer;
+    const std::pair<const char*, const std::map<std::string, std::string>*> maps[] = {
+        {"compartment", &compartment_ptr_}, {"local force", &load_ptr_},      {"pressure load", &load_ptr_},
+        {"imposed displacement", &constraint_ptr_}, {"tracked element", &tracked_ptr_}};
+    for (const auto& [prefix, map] : maps)
+      if (auto n = quoted(prefix)) {
+        auto it = map->find(*n);
+        if (it != map->end()) return it->second;
+      }
+    return "(model)";
+  }
+
+  std::string file_;
+  fs::path base_dir_;
+  sim::ModelBuilder builder_;
+  std::vector<RegionEntry> regions_;
+  std::map<std::string, std::string> compartment_ptr_, load_ptr_, constraint_ptr_, tracked_ptr_;
+};
+
+// JSON parsing that rejects duplicate keys (nlohmann keeps the last one
+// silently, which would hide a typo-level mistake in a parameter file).
+Json ParseJson(const std::string& text, const std::string& name) {
+  std::vector<std::set<std::string>> keys;
+  std::string duplicate;
+  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start: keys.emplace_back(); break;
+      case Json::parse_event_t::object_end:
+        if (!keys.empty()) keys.pop_back();
+        break;
+      case Json::parse_event_t::key:
+        if (!keys.empty() && !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty())
+          duplicate = parsed.get<std::string>();
+        break;
+      default: break;
+    }
+    return true;
+  };
+  Json j;
+  try {
+    j = Json::parse(text, callback);
+  } catch (const Json::exception& e) {
+    std::string what = e.what();
+    // Drop nlohmann's "[json.exception.parse_error.101] " tag.
+    if (!what.empty() && what[0] == '[') {
+      const size_t close = what.find("] ");
+      if (close != std::string::npos) what = what.substr(close + 2);
+    }
+    throw IoError(name, "", "invalid JSON: " + what);
+  }
+  if (!duplicate.empty())
+    throw IoError(name, "", "duplicate key \"" + duplicate + "\" in an object (which one is meant?)");
+  return j;
+}
+
+}  // namespace
+
+Scene ParseScene(const std::string& json_text, const std::string& name, const std::string& base_dir) {
+  const Json j = ParseJson(json_text, name);
+  SceneParser parser(name, fs::path(base_dir));
+  return parser.Parse(j);
+}
+
+Scene LoadScene(const std::string& path) {
+  const std::string text = ReadFileToString(path, std::size_t(256) << 20);
+  fs::path base = fs::path(path).parent_path();
+  return ParseScene(text, path, base.string());
+}
+
+}  // namespace respira::data_io

@@ -1,0 +1,191 @@
+#include "respira/data_io/simulation_output.h"
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <numeric>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include "respira/data_io/atomic_file.h"
+#include "respira/data_io/error.h"
+
+namespace respira::data_io {
+
+namespace {
+
+std::string FrameName(int index) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "frame_%06d.vtp", index);
+  return buf;
+}
+
+// JSON has no NaN / inf: write null for them.
+nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+}  // namespace
+
+SimulationOutput::SimulationOutput(const std::string& directory, int monitor_every_n_steps, int frame_every_n_steps)
+    : directory_(directory.empty() ? std::string(".") : directory),
+      monitor_every_(monitor_every_n_steps),
+      frame_every_(frame_every_n_steps) {
+  MakeDirectories(directory_);
+  if (frame_every_ >= 0) MakeDirectories(directory_ + "/frames");
+  const std::string partial = monitors_path() + ".partial";
+  csv_ = std::fopen(partial.c_str(), "wb");
+  if (!csv_) throw IoError(partial, "", std::string("cannot open for writing: ") + std::strerror(errno));
+}
+
+SimulationOutput::~SimulationOutput() {
+  if (csv_) {
+    std::fclose(csv_);
+    if (!finished_) std::remove((monitors_path() + ".partial").c_str());
+  }
+}
+
+int SimulationOutput::ObserverInterval(int monitor_every_n_steps, int frame_every_n_steps) {
+  const int m = std::max(monitor_every_n_steps, 0), f = std::max(frame_every_n_steps, 0);
+  if (m == 0) return f;
+  if (f == 0) return m;
+  return std::gcd(m, f);
+}
+
+void SimulationOutput::Observe(const sim::Simulator<double>& s) {
+  const int64_t step = s.steps();
+  if (step == 0 || (monitor_every_ > 0 && step % monitor_every_ == 0)) WriteRow(s);
+  if (frame_every_ >= 0 && (step == 0 || (frame_every_ > 0 && step % frame_every_ == 0))) WriteFrame(s);
+}
+
+void SimulationOutput::WriteRow(const sim::Simulator<double>& s) {
+  if (s.steps() == last_row_step_) return;
+  if (!header_written_) {
+    const auto& cols = s.MonitorColumns();
+    for (size_t i = 0; i < cols.size(); ++i) std::fprintf(csv_, "%s%s", i ? "," : "", cols[i].c_str());
+    std::fputc('\n', csv_);
+    header_written_ = true;
+  }
+  const std::vector<double> values = s.SampleMonitors();
+  for (size_t i = 0; i < values.size(); ++i) std::fprintf(csv_, "%s%.17g", i ? "," : "", values[i]);
+  if (std::fputc('\n', csv_) == EOF) throw IoError(monitors_path() + ".partial", "", "write failed (disk full?)");
+  // Flushed per row: a crash loses at most the row being written.
+  std::fflush(csv_);
+  last_row_step_ = s.steps();
+  ++rows_;
+}
+
+void SimulationOutput::WriteFrame(const sim::Simulator<double>& s) {
+  if (s.steps() == last_frame_step_) return;
+  const sim::Model<double>& m = s.model();
+  const Eigen::Index n = m.num_elements();
+  Eigen::MatrixX3d V = m.x.transpose();
+  Eigen::Index triangles = 0;
+  for (const auto& r : m.regions) triangles += r.triangles.rows();
+  Eigen::Matrix<int, Eigen::Dynamic, 3> F(triangles, 3);
+  Eigen::Index row = 0;
+  for (const auto& r : m.regions) {
+    F.middleRows(row, r.triangles.rows()) = r.triangles.cast<int>();
+    row += r.triangles.rows();
+  }
+  std::vector<PointArray> data;
+  data.push_back({"velocity_m_per_s", m.v.transpose()});
+  data.push_back({"displacement_m", (m.x - m.x_rest).transpose()});
+  Eigen::MatrixXd fixed(n, 1);
+  for (Eigen::Index i = 0; i < n; ++i) fixed(i, 0) = m.fixed[static_cast<size_t>(i)] ? 1.0 : 0.0;
+  data.push_back({"fixed", fixed});
+  const int index = static_cast<int>(frames_.size());
+  const std::string file = "frames/" + FrameName(index);
+  VtpWriteOptions options;
+  options.time_s = s.time_s();
+  WritePolyDataFrame(directory_ + "/" + file, V, F, data, options);
+  frames_.push_back({s.time_s(), file});
+  WritePvd(pvd_path(), frames_);
+  last_frame_step_ = s.steps();
+}
+
+void SimulationOutput::Finish(const sim::Simulator<double>& s, const sim::SimulationSummary& summary,
+                              const std::string& scene) {
+  if (finished_) return;
+  // The final (or last good) state.
+  WriteRow(s);
+  if (frame_every_ >= 0) WriteFrame(s);
+  const std::string partial = monitors_path() + ".partial";
+  const bool ok = std::fflush(csv_) == 0 && !std::ferror(csv_);
+  std::fclose(csv_);
+  csv_ = nullptr;
+  if (!ok) {
+    std::remove(partial.c_str());
+    throw IoError(partial, "", "write failed (disk full?)");
+  }
+  if (std::rename(partial.c_str(), monitors_path().c_str()) != 0)
+    throw IoError(monitors_path(), "", std::string("cannot rename into place: ") + std::strerror(errno));
+  finished_ = true;
+  if (frame_every_ >= 0) {
+    // Frames of an earlier, longer run in the same directory would otherwise
+    // linger next to this run's (the .pvd lists only this run's).
+    namespace fs = std::filesystem;
+    const std::regex pattern("frame_([0-9]{6})\\.vtp");
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(directory_ + "/frames", ec)) {
+      std::smatch match;
+      const std::string name = entry.path().filename().string();
+      if (std::regex_match(name, match, pattern) && std::stoi(match[1].str()) >= frames_written())
+        fs::remove(entry.path(), ec);
+    }
+  }
+  WriteFileAtomically(summary_path(), SummaryJson(s, summary, scene, rows_, frames_written()) + "\n");
+}
+
+std::string SummaryJson(const sim::Simulator<double>& s, const sim::SimulationSummary& summary,
+                        const std::string& scene, int64_t monitor_rows, int frames) {
+  using nlohmann::json;
+  const sim::Model<double>& m = s.model();
+  json j;
+  j["format"] = "respira-simulation-summary";
+  j["version"] = 1;
+  j["scene"] = scene;
+  j["termination_type"] = sim::TerminationTypeToString(summary.termination_type);
+  j["message"] = summary.message;
+  j["solution_usable"] = summary.IsSolutionUsable();
+  j["steps"] = summary.steps;
+  j["nodes"] = summary.nodes;
+  j["threads"] = s.options().threads;
+  j["integrator"] = sim::IntegratorTypeToString(s.options().integrator);
+  j["time_step_s"] = Number(summary.time_step_s);
+  j["duration_s"] = Number(s.options().duration_s);
+  j["simulated_time_s"] = Number(summary.simulated_time_s);
+  j["wall_time_s"] = Number(summary.wall_time_s);
+  j["critical_time_step_s"] = Number(summary.critical_time_step_s);
+  j["warnings"] = summary.warnings;
+  if (summary.IsSolutionUsable()) {
+    j["stop_reason"] = nullptr;
+  } else {
+    const sim::StopReason& r = summary.stop;
+    j["stop_reason"] = {{"step", r.step},
+                        {"time_s", Number(r.time_s)},
+                        {"region", r.region.empty() ? json(nullptr) : json(r.region)},
+                        {"element", r.element >= 0 ? json(r.element) : json(nullptr)},
+                        {"what", r.what},
+                        {"suggested_time_step_s",
+                         r.suggested_time_step_s > 0 ? Number(r.suggested_time_step_s) : json(nullptr)}};
+  }
+  json regions = json::object(), compartments = json::object(), pressures = json::object();
+  for (size_t r = 0; r < m.regions.size(); ++r)
+    if (m.regions[r].closed) regions[m.regions[r].name] = Number(s.RegionVolume(static_cast<int>(r)));
+  for (size_t c = 0; c < m.compartments.size(); ++c) {
+    compartments[m.compartments[c].name] = Number(s.CompartmentVolume(static_cast<int>(c)));
+    pressures[m.compartments[c].name] = Number(s.CompartmentPressures()[c]);
+  }
+  j["final_volumes_m3"] = {{"regions", regions}, {"compartments", compartments}};
+  j["final_pressures_Pa"] = pressures;
+  json targets = json::object();
+  for (const auto& c : m.compartments) targets[c.name] = Number(c.target_volume_m3);
+  j["target_volumes_m3"] = targets;
+  j["outputs"] = {{"monitors_csv", "monitors.csv"},
+                  {"monitor_rows", monitor_rows},
+                  {"pvd", frames > 0 ? json("simulation.pvd") : json(nullptr)},
+                  {"frames", frames}};
+  return j.dump(2);
+}
+
+}  // namespace respira::data_io

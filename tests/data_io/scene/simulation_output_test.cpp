@@ -1,0 +1,205 @@
+// Simulation outputs: monitors.csv (header, rows, precision), frames and the
+// .pvd (physical times), summary.json, atomic naming, and an unstable run.
+#include "respira/data_io/simulation_output.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "respira/data_io/atomic_file.h"
+#include "respira/data_io/scene.h"
+#include "scene_test_util.h"
+
+namespace respira::data_io {
+namespace {
+
+using Json = nlohmann::json;
+namespace fs = std::filesystem;
+
+// 162-node incompressible elastic ball pushed on one node, from a scene.
+Scene BallScene(double k_N_per_m, double time_step_s, double duration_s) {
+  Json j = Json::parse(R"({
+      "format": "respira-scene", "version": 1,
+      "simulation": {"time_step_s": 1e-3, "duration_s": 1, "monitor_every_n_steps": 4, "frame_every_n_steps": 6},
+      "environment": {"gravity_m_per_s2": [0, 0, -9.81]},
+      "regions": [{"name": "ball", "mesh": null, "mass_kg": 0.1, "k_elasticity_N_per_m": 100,
+                   "damping_N_s_per_m": 0.002, "closed": true}],
+      "compartments": [{"name": "ball", "regions": ["ball"]}],
+      "loads": [{"type": "local_force", "elements": {"region": "ball", "vertices": [0]}, "force_N": [-0.05, 0, 0]}],
+      "monitors": {"track": [{"name": "tip", "region": "ball", "vertex": 0}]}
+    })");
+  j["regions"][0]["mesh"] = testing::InlineMesh(testing::Icosphere(2, 0.05, LengthUnit::kMetre));
+  j["regions"][0]["k_elasticity_N_per_m"] = k_N_per_m;
+  j["simulation"]["time_step_s"] = time_step_s;
+  j["simulation"]["duration_s"] = duration_s;
+  return ParseScene(j.dump(), "ball.json", "");
+}
+
+std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    std::string c;
+    while (std::getline(s, c, ',')) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+struct BallRun {
+  sim::SimulationSummary summary;
+  std::vector<std::string> columns;
+  int64_t steps = 0;
+  bool partial_seen_during_run = false;
+  bool final_seen_during_run = false;
+};
+
+BallRun RunBall(Scene& scene, const std::string& dir) {
+  SimulationOutput out(dir, scene.options.monitor_every_n_steps, scene.frame_every_n_steps);
+  sim::SimulationOptions o = scene.options;
+  o.monitor_every_n_steps = SimulationOutput::ObserverInterval(o.monitor_every_n_steps, scene.frame_every_n_steps);
+  sim::Simulator<double> s(&scene.model, o);
+  BallRun run;
+  run.summary = s.Run([&](const sim::Simulator<double>& sim) {
+    out.Observe(sim);
+    run.partial_seen_during_run |= fs::exists(dir + "/monitors.csv.partial");
+    run.final_seen_during_run |= fs::exists(dir + "/monitors.csv");
+    return true;
+  });
+  out.Finish(s, run.summary, scene.source);
+  run.columns = s.MonitorColumns();
+  run.steps = s.steps();
+  return run;
+}
+
+TEST(SimulationOutput, ObserverIntervalIsTheGcd) {
+  EXPECT_EQ(SimulationOutput::ObserverInterval(4, 6), 2);
+  EXPECT_EQ(SimulationOutput::ObserverInterval(10, 50), 10);
+  EXPECT_EQ(SimulationOutput::ObserverInterval(0, 7), 7);
+  EXPECT_EQ(SimulationOutput::ObserverInterval(5, -1), 5);
+  EXPECT_EQ(SimulationOutput::ObserverInterval(0, 0), 0);
+}
+
+TEST(SimulationOutput, MonitorsFramesPvdAndSummary) {
+  testing::ScratchDir dir("sim_output");
+  Scene scene = BallScene(100, 5e-4, 0.0105);  // 21 steps
+  const BallRun run = RunBall(scene, dir.path());
+  ASSERT_EQ(run.summary.termination_type, sim::TerminationType::kCompleted);
+  ASSERT_EQ(run.steps, 21);
+  EXPECT_TRUE(run.partial_seen_during_run);
+  EXPECT_FALSE(run.final_seen_during_run);  // the final name appears only when complete
+  EXPECT_FALSE(fs::exists(dir / "monitors.csv.partial"));
+
+  // monitors.csv: header = MonitorColumns, rows at steps 0, 4, ..., 20 and the last (21).
+  const auto rows = ReadCsv(dir / "monitors.csv");
+  ASSERT_EQ(rows.size(), 1u + 7u);
+  EXPECT_EQ(rows[0], run.columns);
+  EXPECT_EQ(rows[0][0], "time_s");
+  const std::vector<double> times = {0, 2e-3, 4e-3, 6e-3, 8e-3, 1e-2, 1.05e-2};
+  const size_t vol = std::find(rows[0].begin(), rows[0].end(), "ball.volume_m3") - rows[0].begin();
+  ASSERT_LT(vol, rows[0].size());
+  const double v0 = std::stod(rows[1][vol]);
+  for (size_t r = 1; r < rows.size(); ++r) {
+    ASSERT_EQ(rows[r].size(), run.columns.size());
+    EXPECT_NEAR(std::stod(rows[r][0]), times[r - 1], 1e-15);
+    EXPECT_NEAR(std::stod(rows[r][vol]) / v0, 1.0, 1e-9);
+  }
+  // Full precision ("%.17g"): the last row holds the final state to the bit.
+  const size_t tip_x = std::find(rows[0].begin(), rows[0].end(), "tip.x_m") - rows[0].begin();
+  EXPECT_EQ(std::stod(rows.back()[tip_x]), scene.model.x(0, 0));
+
+  // Frames at steps 0, 6, 12, 18 and the last (21), with their times in the .pvd.
+  const auto pvd = ReadPvd(dir / "simulation.pvd");
+  ASSERT_EQ(pvd.size(), 5u);
+  const std::vector<double> frame_times = {0, 3e-3, 6e-3, 9e-3, 1.05e-2};
+  for (size_t i = 0; i < pvd.size(); ++i) {
+    EXPECT_NEAR(pvd[i].time_s, frame_times[i], 1e-15);
+    char name[64];
+    std::snprintf(name, sizeof name, "frames/frame_%06zu.vtp", i);
+    EXPECT_EQ(pvd[i].file, name);
+  }
+  const PolyDataFrame last = ReadPolyDataFrame(dir / pvd.back().file);
+  ASSERT_EQ(last.V_m.rows(), 162);
+  EXPECT_EQ(last.F.rows(), 320);
+  EXPECT_TRUE(last.V_m.transpose().isApprox(scene.model.x, 1e-15));
+  ASSERT_GE(last.point_data.size(), 2u);
+  EXPECT_EQ(last.point_data[0].name, "velocity_m_per_s");
+  EXPECT_TRUE(last.point_data[0].values.transpose().isApprox(scene.model.v, 1e-15));
+  EXPECT_NEAR(last.time_s, 1.05e-2, 1e-15);
+
+  // summary.json
+  const Json s = Json::parse(ReadFileToString(dir / "summary.json"));
+  EXPECT_EQ(s["steps"], 21);
+  EXPECT_EQ(s["nodes"], 162);
+  EXPECT_EQ(s["termination_type"], "completed");
+  EXPECT_TRUE(s["stop_reason"].is_null());
+  EXPECT_DOUBLE_EQ(s["time_step_s"].get<double>(), 5e-4);
+  EXPECT_NEAR(s["simulated_time_s"].get<double>(), 0.0105, 1e-15);
+  EXPECT_GE(s["wall_time_s"].get<double>(), 0.0);
+  EXPECT_GT(s["critical_time_step_s"].get<double>(), 5e-4);
+  EXPECT_TRUE(s["warnings"].empty());
+  EXPECT_NEAR(s["final_volumes_m3"]["compartments"]["ball"].get<double>() / v0, 1.0, 1e-9);
+  EXPECT_EQ(std::stod(rows.back()[vol]), s["final_volumes_m3"]["compartments"]["ball"].get<double>());
+  EXPECT_EQ(s["final_volumes_m3"]["regions"]["ball"].get<double>(),
+            s["final_volumes_m3"]["compartments"]["ball"].get<double>());
+  EXPECT_EQ(s["outputs"]["frames"], 5);
+  EXPECT_EQ(s["outputs"]["monitor_rows"], 7);
+  EXPECT_EQ(s["scene"], "ball.json");
+}
+
+TEST(SimulationOutput, UnstableRunKeepsMonitorsAndWritesStopReason) {
+  testing::ScratchDir dir("sim_output_unstable");
+  Scene scene = BallScene(1e5, 5e-3, 1.0);  // far beyond the explicit limit
+  const BallRun run = RunBall(scene, dir.path());
+  ASSERT_EQ(run.summary.termination_type, sim::TerminationType::kUnstable);
+  const Json s = Json::parse(ReadFileToString(dir / "summary.json"));
+  EXPECT_EQ(s["termination_type"], "unstable");
+  EXPECT_FALSE(s["solution_usable"].get<bool>());
+  ASSERT_TRUE(s["stop_reason"].is_object());
+  EXPECT_EQ(s["stop_reason"]["step"], run.summary.stop.step);
+  EXPECT_EQ(s["stop_reason"]["region"], "ball");
+  EXPECT_GT(s["stop_reason"]["suggested_time_step_s"].get<double>(), 0.0);
+  EXPECT_LT(s["stop_reason"]["suggested_time_step_s"].get<double>(), s["critical_time_step_s"].get<double>());
+  EXPECT_FALSE(s["warnings"].empty());
+  // The monitors end at the last good step (the state the model was left in).
+  const auto rows = ReadCsv(dir / "monitors.csv");
+  ASSERT_GE(rows.size(), 2u);
+  EXPECT_NEAR(std::stod(rows.back()[0]), s["stop_reason"]["time_s"].get<double>(), 1e-12);
+  for (size_t r = 1; r < rows.size(); ++r)
+    for (const std::string& c : rows[r]) EXPECT_TRUE(std::isfinite(std::stod(c))) << c;
+}
+
+TEST(SimulationOutput, AbandonedRunLeavesNoFinalFiles) {
+  testing::ScratchDir dir("sim_output_abandoned");
+  Scene scene = BallScene(100, 5e-4, 0.005);
+  {
+    SimulationOutput out(dir.path(), 2, 5);
+    sim::Simulator<double> s(&scene.model, scene.options);
+    out.Observe(s);
+    EXPECT_TRUE(fs::exists(dir / "monitors.csv.partial"));
+    // destroyed without Finish, as when an exception unwinds the run
+  }
+  EXPECT_FALSE(fs::exists(dir / "monitors.csv"));
+  EXPECT_FALSE(fs::exists(dir / "monitors.csv.partial"));
+  EXPECT_FALSE(fs::exists(dir / "summary.json"));
+}
+
+TEST(SimulationOutput, StaleFramesOfALongerRunAreRemoved) {
+  testing::ScratchDir dir("sim_output_stale");
+  fs::create_directories(dir / "frames");
+  std::ofstream(dir / "frames/frame_000099.vtp") << "old";
+  std::ofstream(dir / "frames/notes.txt") << "kept";
+  Scene scene = BallScene(100, 5e-4, 0.0025);
+  RunBall(scene, dir.path());
+  EXPECT_FALSE(fs::exists(dir / "frames/frame_000099.vtp"));
+  EXPECT_TRUE(fs::exists(dir / "frames/notes.txt"));
+  EXPECT_TRUE(fs::exists(dir / "frames/frame_000000.vtp"));
+}
+
+}  // namespace
+}  // namespace respira::data_io
