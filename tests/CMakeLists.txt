@@ -32,6 +32,6 @@ respira_test_folder(respira_registration_tests ${CMAKE_CURRENT_SOURCE_DIR}/regis
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
-if(TARGET respira_apps_tests)
+if(TARGET respira_apps_tests AND TARGET respira)
   add_dependencies(respira_apps_tests respira)
 endif()

@@ -134,6 +134,15 @@ void ModelBuilder::AddPressureLoad(const std::string& name, const std::string& r
 void ModelBuilder::AddActuator(LinearActuator<double> a) { actuators_.push_back(std::move(a)); }
 void ModelBuilder::AddImposedDisplacement(ImposedDisplacement d) { imposed_.push_back(std::move(d)); }
 void ModelBuilder::Track(const std::string& name, Index element) { tracked_.push_back({name, element}); }
+void ModelBuilder::AddMuscleContraction(const std::string& region, const std::vector<int>& rim_a,
+                                        const std::vector<int>& rim_b, const Eigen::Vector3d& direction,
+                                        double k, const Activation& activation, const FibreOptions& fibres) {
+  std::string err;
+  if (!activation.IsValid(&err)) throw ModelError("muscle '" + region + "': activation: " + err);
+  if (!(k >= 0) || !std::isfinite(k)) throw ModelError("muscle '" + region + "': k_N_per_m must be >= 0");
+  muscles_.push_back({region, rim_a, rim_b, direction, k, activation, fibres});
+}
+
 void ModelBuilder::AddBallJoint(const std::string& name, const std::string& a, const std::string& b,
                                 const Eigen::Vector3d& anchor_m) {
   joints_.push_back({name, JointType::kBall, a, b, anchor_m, Eigen::Vector3d::UnitZ()});
@@ -421,6 +430,39 @@ Model<double> ModelBuilder::Build() const {
     if (!std::isfinite(best)) throw ModelError(what + ": region '" + pl.b + "' has no triangles");
     l.rest_length_m = pl.rest_length_m >= 0 ? pl.rest_length_m : best;
     m.links.push_back(l);
+  }
+  for (const PendingMuscle& pm : muscles_) {
+    const std::string what = "muscle '" + pm.region + "'";
+    const int r = m.FindRegion(pm.region);
+    if (r < 0) throw ModelError(what + ": no such region");
+    if (m.regions[r].kind != RegionKind::kMuscular) throw ModelError(what + ": the region is not muscular");
+    int pr = -1;
+    for (size_t q = 0; q < regions_.size(); ++q)
+      if (regions_[q].name == pm.region) pr = static_cast<int>(q);
+    auto to_elements = [&](const std::vector<int>& verts) {
+      std::vector<Index> out;
+      for (int v : verts) {
+        if (v < 0 || v >= static_cast<int>(regions_[pr].elements.size()))
+          throw ModelError(what + ": rim vertex " + std::to_string(v) + " is not in the region's mesh");
+        out.push_back(regions_[pr].elements[v]);
+      }
+      return out;
+    };
+    MuscleContraction<double> mc;
+    mc.region = pm.region;
+    mc.k_N_per_m = pm.k;
+    mc.activation = pm.activation;
+    try {
+      if (!pm.rim_a.empty() || !pm.rim_b.empty())
+        mc.fibres = FibresFromRims(m.x, m.regions[r].elements, m.regions[r].triangles, to_elements(pm.rim_a),
+                                   to_elements(pm.rim_b), pm.fibres);
+      else
+        mc.fibres = FibresFromDirection(m.x, m.regions[r].triangles, pm.direction, pm.fibres);
+    } catch (const std::invalid_argument& e) {
+      throw ModelError(what + ": " + e.what());
+    }
+    if (mc.fibres.size() == 0) throw ModelError(what + ": no mesh edge follows the contraction direction");
+    m.muscles.push_back(std::move(mc));
   }
   for (const PendingCompartment& pc : compartments_) {
     Compartment<double> c;

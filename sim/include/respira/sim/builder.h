@@ -69,6 +69,12 @@ class ModelBuilder {
   void AddActuator(LinearActuator<double> a);
   void AddImposedDisplacement(ImposedDisplacement d);
   void Track(const std::string& name, Index element);
+  // Contraction of a muscular region along fibres given by two attachment
+  // rims (mesh vertex indices of the region) or, if the rims are empty, by a
+  // constant direction. k: the contraction LAF stiffness at full activation.
+  void AddMuscleContraction(const std::string& region, const std::vector<int>& rim_a,
+                            const std::vector<int>& rim_b, const Eigen::Vector3d& direction,
+                            double k_N_per_m, const Activation& activation, const FibreOptions& fibres = {});
   // Joints between rigid regions (region_b empty: the world), at a world
   // anchor point at rest; hinges turn about `axis` (world, at rest).
   void AddBallJoint(const std::string& name, const std::string& region_a, const std::string& region_b,
@@ -107,6 +113,14 @@ class ModelBuilder {
     int vertex_a;
     double k, rest_length_m;
   };
+  struct PendingMuscle {
+    std::string region;
+    std::vector<int> rim_a, rim_b;
+    Eigen::Vector3d direction;
+    double k;
+    Activation activation;
+    FibreOptions fibres;
+  };
   struct PendingCompartment {
     std::string name;
     std::vector<std::string> regions;
@@ -127,6 +141,7 @@ class ModelBuilder {
   std::vector<TrackedElement> tracked_;
   std::vector<PendingJoint> joints_;
   std::vector<PendingLink> links_;
+  std::vector<PendingMuscle> muscles_;
   Eigen::Vector3d gravity_ = Eigen::Vector3d::Zero();
 };
 

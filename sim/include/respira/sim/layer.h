@@ -34,8 +34,8 @@ struct LayerBinding {
   std::vector<Index> nodes;                           // the layer nodes (global element indices)
   std::vector<std::array<Index, 3>> corners;          // followed triangle, global element indices
   std::vector<Eigen::Vector3d> barycentric;           // of the foot point on it (>= 0, sum 1)
-  std::vector<double> offset_m;                       // signed offset along n (+ outward)
-  std::vector<double> rest_distance_m;                // measured signed distance at binding (m)
+  std::vector<double> offset_m;                       // signed offset along n (+ outward), m
+  std::vector<double> rest_distance_m;                // signed distance to the surface at binding, m
   std::vector<int32_t> triangle;                      // row of `followed`
   std::vector<std::array<int32_t, 3>> corner_local;   // corners as indices into followed_vertices
   // ---- the followed surface, for its vertex normals
@@ -50,14 +50,19 @@ struct LayerBinding {
   size_t size() const { return nodes.size(); }
 };
 
-// Binds each layer node (columns of x, metres) to its closest point on the
-// `followed` triangles (found with SurfaceSearch, a BVH: O(log #F) per node).
+// Binds each layer node (columns of x, metres) to a foot point on the
+// `followed` triangles. The foot is the point of the surface whose smooth
+// normal line (n above) passes through the node, found by Newton from the
+// closest point (SurfaceSearch, a BVH: O(log #F) per node) and walking across
+// edges; where that fails or lands on another side or more than twice as far
+// as the closest point, the closest point itself. So PlaceLayer at rest puts
+// every node back where it is (to ~1e-14 relative) when offsets are measured.
 // offset_m given: every node's offset is that value (the layer is re-placed
 // at that distance by PlaceLayer, e.g. -0.005 for lungs 5 mm inside the
-// ribs). Not given: each node keeps its measured signed distance at rest
-// (sign from the closest feature's pseudo-normal, see contact.h; the node
-// then moves by at most the angle between (x - foot) and n times the distance
-// at the first placement).
+// ribs). Not given: each node keeps its measured signed distance along the
+// smooth normal (rest_distance_m holds the true signed distance to the
+// surface; the sign is the closest feature's pseudo-normal side, see
+// contact.h; the two agree in sign and differ by the normal's tilt).
 // Throws std::invalid_argument on an empty followed surface, an index out of
 // range, a non-finite offset, or a layer node that is also a followed vertex
 // (it would follow itself).

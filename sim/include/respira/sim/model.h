@@ -11,9 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "respira/sim/muscle.h"
 #include "respira/sim/rigid.h"
 #include "respira/sim/time_function.h"
 #include "respira/sim/types.h"
+
+// Muscular contraction is wired into Model and the step (muscle.h).
+#define RESPIRA_SIM_HAS_MUSCLES 1
 
 namespace respira::sim {
 
@@ -143,6 +147,8 @@ struct Model {
   std::vector<PressureLoad> pressure_loads;
   std::vector<LinearActuator<T>> actuators;
   std::vector<ElasticLink<T>> links;
+  // Contractions of muscular regions: activated LAFs along their fibres.
+  std::vector<MuscleContraction<T>> muscles;
 
   // ---- rigid regions and joints (rigid.h)
   std::vector<RigidBody<T>> rigid_bodies;

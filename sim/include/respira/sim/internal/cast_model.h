@@ -101,6 +101,7 @@ Model<U> CastModel(const Model<double>& m) {
     out.rigid_bodies.push_back(std::move(q));
   }
   out.joints = m.joints;
+  for (const auto& mc : m.muscles) out.muscles.push_back(CastMuscleContraction<U>(mc));
   out.imposed_displacements = m.imposed_displacements;
   out.tracked = m.tracked;
   return out;

@@ -3,6 +3,7 @@
 // the sum of the applied forces. Force fields (gravity), the viscous medium,
 // locally applied forces, pressure loads, Linear Actuator Forces, and the
 // shape-memory LAF of elastic regions.
+#include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
@@ -95,6 +96,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     f.col(l.element) += F;
     for (int k = 0; k < 3; ++k) f.col(l.corners[k]) -= T(l.barycentric(k)) * F;
   }
+  // Muscle contraction: LAFs along the fibres, stiffness k a(t).
+  for (const MuscleContraction<T>& mc : model.muscles) AddMuscleContractionForces(mc, x, t_s, &f);
   // Local shape memory of elastic and muscular regions.
   for (size_t r = 0; r < model.regions.size(); ++r) {
     const Region<T>& region = model.regions[r];
