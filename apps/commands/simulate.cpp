@@ -87,6 +87,7 @@ int RunSimulate(const SimulateArgs& a) {
   Progress progress(total, "steps", Progress::StderrIsTerminal());
   g_interrupted = 0;
   auto previous = std::signal(SIGINT, OnInterrupt);
+  if (previous == SIG_IGN) std::signal(SIGINT, SIG_IGN);  // e.g. started with nohup: keep ignoring it
   sim::SimulationSummary summary;
   try {
     summary = simulator.Run([&](const sim::Simulator<double>& s) {
@@ -100,6 +101,8 @@ int RunSimulate(const SimulateArgs& a) {
   }
   std::signal(SIGINT, previous);
   progress.Finish(simulator.steps(), "t = " + Seconds(simulator.time_s()));
+  if (g_interrupted)
+    summary.message = "interrupted (SIGINT) after " + std::to_string(summary.steps) + " steps";
   output.Finish(simulator, summary, a.scene);
 
   for (const std::string& w : summary.warnings)

@@ -1,6 +1,7 @@
 #include "respira/data_io/simulation_output.h"
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <numeric>
@@ -99,7 +100,14 @@ void SimulationOutput::WriteFrame(const sim::Simulator<double>& s) {
   options.time_s = s.time_s();
   WritePolyDataFrame(directory_ + "/" + file, V, F, data, options);
   frames_.push_back({s.time_s(), file});
-  WritePvd(pvd_path(), frames_);
+  // The .pvd is rewritten so that a run in progress can be opened; for long
+  // runs with many frames, at most every few seconds (the rewrite is linear
+  // in the frame count). Finish writes the complete one.
+  const auto now = std::chrono::steady_clock::now();
+  if (frames_.size() <= 100 || now - last_pvd_write_ > std::chrono::seconds(5)) {
+    WritePvd(pvd_path(), frames_);
+    last_pvd_write_ = now;
+  }
   last_frame_step_ = s.steps();
 }
 
@@ -108,7 +116,10 @@ void SimulationOutput::Finish(const sim::Simulator<double>& s, const sim::Simula
   if (finished_) return;
   // The final (or last good) state.
   WriteRow(s);
-  if (frame_every_ >= 0) WriteFrame(s);
+  if (frame_every_ >= 0) {
+    WriteFrame(s);
+    WritePvd(pvd_path(), frames_);
+  }
   const std::string partial = monitors_path() + ".partial";
   const bool ok = std::fflush(csv_) == 0 && !std::ferror(csv_);
   std::fclose(csv_);

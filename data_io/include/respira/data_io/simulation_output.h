@@ -19,13 +19,15 @@
 // Atomicity: monitors.csv is streamed into "monitors.csv.partial" and renamed
 // to its final name by Finish; frames, the .pvd and summary.json are each
 // written to a temporary file and renamed. So an interrupted run never leaves
-// a half-written file under a final name (the .pvd is rewritten after every
-// frame, so ParaView can open a run in progress). summary.json is written
+// a half-written file under a final name (the .pvd is rewritten after each of
+// the first 100 frames and then every 5 s or so, so ParaView can open a run in
+// progress). summary.json is written
 // last: its presence means the run's outputs are complete.
 //
 // After an unstable run the simulator holds the last good state: Finish
 // records it (a last monitor row and frame, if not already written), so the
 // monitors end at the last good step.
+#include <chrono>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -83,6 +85,7 @@ class SimulationOutput {
   int64_t last_frame_step_ = -1;
   int64_t rows_ = 0;
   std::vector<PvdEntry> frames_;
+  std::chrono::steady_clock::time_point last_pvd_write_{};
 };
 
 // The summary.json text (pretty JSON): steps, nodes, threads, integrator,
