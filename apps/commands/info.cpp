@@ -54,10 +54,12 @@ std::string OrientationCodes(const Eigen::Matrix4d& T) {
   return codes;
 }
 
+// 4x4 as 16 numbers, row-major (the layout of the truth files).
 json Matrix(const Eigen::Matrix4d& M) {
-  json rows = json::array();
-  for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-  return rows;
+  json flat = json::array();
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) flat.push_back(M(i, k));
+  return flat;
 }
 
 json NiftiInfo(const std::string& path) {

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "respira/sim/layer.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
@@ -134,6 +135,27 @@ void ModelBuilder::AddPressureLoad(const std::string& name, const std::string& r
 void ModelBuilder::AddActuator(LinearActuator<double> a) { actuators_.push_back(std::move(a)); }
 void ModelBuilder::AddImposedDisplacement(ImposedDisplacement d) { imposed_.push_back(std::move(d)); }
 void ModelBuilder::Track(const std::string& name, Index element) { tracked_.push_back({name, element}); }
+int ModelBuilder::AddLayerRegion(const std::string& name, const Eigen::MatrixX3d& V, const MatrixX3i& F,
+                                 const std::vector<std::string>& followed, std::optional<double> offset_m,
+                                 double mass_kg) {
+  if (followed.empty()) throw ModelError(Where(name) + "a layer must follow at least one region");
+  if (offset_m && !std::isfinite(*offset_m)) throw ModelError(Where(name) + "offset_m is not finite");
+  RegionParameters p;
+  p.kind = RegionKind::kElastic;  // validated as a surface like any other, then marked as a layer
+  p.mass_kg = mass_kg;
+  p.share_tolerance_m = 0;  // a layer never shares elements with what it follows
+  const int r = AddRegion(name, V, F, p);
+  regions_[r].params.kind = RegionKind::kLayer;
+  layers_.push_back({r, followed, offset_m});
+  return r;
+}
+
+void ModelBuilder::AddContact(const std::string& name, const std::string& a, const std::string& b,
+                              double margin_m) {
+  if (!(margin_m >= 0) || !std::isfinite(margin_m)) throw ModelError("contact '" + name + "': margin_m must be >= 0");
+  contacts_.push_back({name, a, b, margin_m});
+}
+
 void ModelBuilder::AddMuscleContraction(const std::string& region, const std::vector<int>& rim_a,
                                         const std::vector<int>& rim_b, const Eigen::Vector3d& direction,
                                         double k, const Activation& activation, const FibreOptions& fibres) {
@@ -302,7 +324,7 @@ Model<double> ModelBuilder::Build() const {
       // Shared elements take the larger medium coefficient of their regions.
       m.damping_N_s_per_m[e] = std::max(m.damping_N_s_per_m[e], pr.params.damping_N_s_per_m);
     }
-    if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)
+    if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)  // layers have no memory
       r.memory = BuildShapeMemory(r.name, r.elements, r.triangles, m.x, pr.params.k_elasticity_N_per_m);
     if (r.kind == RegionKind::kRigid) {
       RigidBody<double> body;
@@ -430,6 +452,39 @@ Model<double> ModelBuilder::Build() const {
     if (!std::isfinite(best)) throw ModelError(what + ": region '" + pl.b + "' has no triangles");
     l.rest_length_m = pl.rest_length_m >= 0 ? pl.rest_length_m : best;
     m.links.push_back(l);
+  }
+  for (const PendingLayer& pl : layers_) {
+    Model<double>::Layer layer;
+    layer.region = pl.region;
+    layer.nodes = m.regions[pl.region].elements;
+    std::vector<Eigen::Vector3i> tris;
+    for (const std::string& f : pl.followed) {
+      const int r = m.FindRegion(f);
+      if (r < 0) throw ModelError(Where(m.regions[pl.region].name) + "follows unknown region '" + f + "'");
+      if (m.regions[r].kind == RegionKind::kLayer)
+        throw ModelError(Where(m.regions[pl.region].name) + "cannot follow another layer ('" + f + "')");
+      for (Eigen::Index t = 0; t < m.regions[r].triangles.rows(); ++t)
+        tris.push_back(m.regions[r].triangles.row(t).transpose().cast<int>());
+    }
+    Triangles followed(static_cast<Eigen::Index>(tris.size()), 3);
+    for (size_t t = 0; t < tris.size(); ++t) followed.row(t) = tris[t].transpose();
+    try {
+      layer.binding = BindLayer(m.x, layer.nodes, followed, pl.offset_m);
+    } catch (const std::invalid_argument& e) {
+      throw ModelError(Where(m.regions[pl.region].name) + e.what());
+    }
+    // Start where the binding says (at the given offset), at rest.
+    PlaceLayer(m.x, layer.binding, layer.nodes, &m.x);
+    for (Index e : layer.nodes) m.x_rest.col(e) = m.x.col(e);
+    m.layers.push_back(std::move(layer));
+  }
+  for (const PendingContact& pc : contacts_) {
+    const int ra = m.FindRegion(pc.a), rb = m.FindRegion(pc.b);
+    if (ra < 0 || rb < 0)
+      throw ModelError("contact '" + pc.name + "': unknown region '" + (ra < 0 ? pc.a : pc.b) + "'");
+    if (!m.regions[rb].closed)
+      throw ModelError("contact '" + pc.name + "': region '" + pc.b + "' must be a closed surface");
+    m.contacts.push_back({pc.name, m.regions[ra].elements, m.regions[rb].triangles, pc.margin_m});
   }
   for (const PendingMuscle& pm : muscles_) {
     const std::string what = "muscle '" + pm.region + "'";

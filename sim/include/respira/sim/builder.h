@@ -15,6 +15,7 @@
 // their lumped area; a shared element receives the sum from its regions.
 // All errors throw ModelError with a message naming the region and the cause.
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <tuple>
 #include <string>
@@ -69,6 +70,17 @@ class ModelBuilder {
   void AddActuator(LinearActuator<double> a);
   void AddImposedDisplacement(ImposedDisplacement d);
   void Track(const std::string& name, Index element);
+  // A layer region (skin, lung): a surface that follows the named regions at
+  // a signed distance along their normals (outward +). With offset_m given,
+  // every node is placed at that distance; otherwise each keeps its rest
+  // distance. Layer elements are never shared with other regions.
+  int AddLayerRegion(const std::string& name, const Eigen::MatrixX3d& V, const MatrixX3i& F,
+                     const std::vector<std::string>& followed, std::optional<double> offset_m = std::nullopt,
+                     double mass_kg = 1e-3);
+  // Non-penetration: no element of region_a may enter region_b's closed
+  // surface (kept margin_m outside it).
+  void AddContact(const std::string& name, const std::string& region_a, const std::string& region_b,
+                  double margin_m = 0.0);
   // Contraction of a muscular region along fibres given by two attachment
   // rims (mesh vertex indices of the region) or, if the rims are empty, by a
   // constant direction. k: the contraction LAF stiffness at full activation.
@@ -113,6 +125,15 @@ class ModelBuilder {
     int vertex_a;
     double k, rest_length_m;
   };
+  struct PendingLayer {
+    int region;
+    std::vector<std::string> followed;
+    std::optional<double> offset_m;
+  };
+  struct PendingContact {
+    std::string name, a, b;
+    double margin_m;
+  };
   struct PendingMuscle {
     std::string region;
     std::vector<int> rim_a, rim_b;
@@ -142,6 +163,8 @@ class ModelBuilder {
   std::vector<PendingJoint> joints_;
   std::vector<PendingLink> links_;
   std::vector<PendingMuscle> muscles_;
+  std::vector<PendingLayer> layers_;
+  std::vector<PendingContact> contacts_;
   Eigen::Vector3d gravity_ = Eigen::Vector3d::Zero();
 };
 

@@ -35,7 +35,7 @@
 
 #include <Eigen/Geometry>
 
-#include "respira/sim/step/workspace.h"  // ParallelOptions
+#include "respira/sim/parallel.h"
 #include "respira/sim/types.h"
 
 namespace respira::sim {

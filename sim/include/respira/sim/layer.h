@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "respira/sim/contact.h"
-#include "respira/sim/step/workspace.h"  // ParallelOptions
+#include "respira/sim/parallel.h"
 #include "respira/sim/types.h"
 
 namespace respira::sim {

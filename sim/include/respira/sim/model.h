@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "respira/sim/contact.h"
+#include "respira/sim/layer.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/rigid.h"
 #include "respira/sim/time_function.h"
@@ -153,6 +155,23 @@ struct Model {
   // ---- rigid regions and joints (rigid.h)
   std::vector<RigidBody<T>> rigid_bodies;
   std::vector<Joint> joints;
+
+  // ---- layer regions (passive: placed from the regions they follow)
+  struct Layer {
+    int region = -1;
+    std::vector<Index> nodes;  // the layer region's elements
+    LayerBinding binding;
+  };
+  std::vector<Layer> layers;
+
+  // ---- non-penetration: `elements` may not enter the closed `surface`
+  struct Contact {
+    std::string name;
+    std::vector<Index> elements;
+    Triangles surface;
+    double margin_m = 0.0;
+  };
+  std::vector<Contact> contacts;
 
   // ---- constraints besides compartments
   std::vector<ImposedDisplacement> imposed_displacements;

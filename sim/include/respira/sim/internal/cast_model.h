@@ -101,6 +101,8 @@ Model<U> CastModel(const Model<double>& m) {
     out.rigid_bodies.push_back(std::move(q));
   }
   out.joints = m.joints;
+  for (const auto& l : m.layers) out.layers.push_back({l.region, l.nodes, l.binding});
+  for (const auto& c : m.contacts) out.contacts.push_back({c.name, c.elements, c.surface, c.margin_m});
   for (const auto& mc : m.muscles) out.muscles.push_back(CastMuscleContraction<U>(mc));
   out.imposed_displacements = m.imposed_displacements;
   out.tracked = m.tracked;

@@ -48,6 +48,11 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
       ws_.rigid_owner[e] = static_cast<int>(b);
       ws_.imposed[e] = 1;
     }
+  // Layer nodes are placed from the regions they follow.
+  for (const auto& layer : model_->layers)
+    for (Index e : layer.nodes) ws_.imposed.at(e) = 1;
+  ws_.layer_scratch.resize(model_->layers.size());
+  ws_.contact_search.resize(model_->contacts.size());
   for (int i = 0; i < n; ++i) {
     ws_.pinned[i] = model_->fixed[i] || ws_.imposed[i];
     if (!(ValueOf(model_->mass_kg[i]) > 0.0))

@@ -17,6 +17,8 @@
 // (relative to the outside medium), positive when the content is compressed.
 #include <string>
 
+#include "respira/sim/contact.h"
+#include "respira/sim/layer.h"
 #include "respira/sim/step/rigid_step.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
@@ -122,6 +124,15 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   return true;
 }
 
+// Layers follow their regions at their offsets (they have no dynamics).
+template <typename T>
+void PlaceLayers(Model<T>* model, const ParallelOptions& par, StepWorkspace<T>* ws) {
+  for (size_t l = 0; l < model->layers.size(); ++l) {
+    const auto& layer = model->layers[l];
+    PlaceLayer(model->x, layer.binding, layer.nodes, &model->x, &ws->layer_scratch[l], par);
+  }
+}
+
 // Applies every constraint. Returns false (with *error) on failure.
 template <typename T>
 bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const ParallelOptions& par, int max_sweeps,
@@ -135,7 +146,11 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
   for (size_t c = 0; c < nc; ++c) ws->pressure_Pa[c] = T(0);
   ws->last_sweeps = 0;
   const bool joints = !model->joints.empty();
-  if (nc == 0 && !joints) return true;
+  const bool contacts = !model->contacts.empty();
+  if (nc == 0 && !joints && !contacts) {
+    PlaceLayers(model, par, ws);
+    return true;
+  }
   double joint_tolerance = 1e300;
   for (const Joint& j : model->joints) joint_tolerance = std::min(joint_tolerance, j.tolerance_m);
   // One compartment alone is solved exactly by one projection; coupled
@@ -151,18 +166,29 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
       ProjectJoints(model, ws);
       PlaceRigidElements(model);
     }
-    if (nc == 1 && !joints) {
+    int contact_moves = 0;
+    for (size_t c = 0; c < model->contacts.size(); ++c) {
+      const auto& pair = model->contacts[c];
+      contact_moves += ProjectOutOfSurface(&model->x, ws->pinned, pair.elements, pair.surface, pair.margin_m,
+                                           &ws->contact_search[c], par)
+                           .projected;
+    }
+    if (nc == 1 && !joints && !contacts) {
       ws->residual_m3[0] = 0.0;  // exact up to round-off; measured by the monitors
+      PlaceLayers(model, par, ws);
       return true;
     }
-    bool all_within = !joints || JointError(*model) <= joint_tolerance;
+    bool all_within = (!joints || JointError(*model) <= joint_tolerance) && contact_moves == 0;
     for (size_t c = 0; c < nc; ++c) {
       const Compartment<T>& comp = model->compartments[c];
       ws->residual_m3[c] = ValueOf(CompartmentVolume(model->x, comp, par, &ws->block_sums) -
                                    comp.target_volume_m3);
       if (std::abs(ws->residual_m3[c]) > comp.tolerance_m3) all_within = false;
     }
-    if (all_within) return true;
+    if (all_within) {
+      PlaceLayers(model, par, ws);
+      return true;
+    }
   }
   if (error) {
     *error = "coupled constraints did not converge in " + std::to_string(max_sweeps) + " sweeps";

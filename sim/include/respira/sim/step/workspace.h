@@ -5,16 +5,11 @@
 #include <vector>
 
 #include "respira/sim/model.h"
+#include "respira/sim/parallel.h"
 #include "respira/sim/shape_memory.h"
 
 namespace respira::sim {
 
-// How the per-element loops are parallelised. Loops shorter than min_items
-// run serially: below it the thread start-up costs more than it saves.
-struct ParallelOptions {
-  int threads = 1;
-  int min_items = 2048;
-};
 // Fixed block size for parallel sums: partial sums over fixed blocks, then a
 // serial sum over blocks, so that results do not depend on the thread count.
 constexpr int kReductionBlock = 1024;
@@ -52,6 +47,9 @@ struct StepWorkspace {
   std::vector<Vec3<T>> rigid_centre_previous;
   std::vector<Eigen::Quaternion<T>> rigid_orientation_previous;
   std::vector<uint8_t> rigid_corrected;
+  // Layer placement buffers and contact search trees, one per layer / pair.
+  std::vector<LayerScratch<T>> layer_scratch;
+  std::vector<SurfaceSearch> contact_search;
   // Shortest rest edge incident to each element (m), for the stability guard.
   std::vector<double> shortest_edge_m;
   // Region of each element (first one), for messages.
