@@ -38,9 +38,14 @@ TEST(InfoCli, NiftiMatchesNibabel) {
   for (auto it = truth.begin(); it != truth.end(); ++it) {
     const std::string path = std::string(RESPIRA_TEST_DATA_DIR) + "/nifti/" + it.key();
     const CliRun r = RunCli("info --json " + path);
+    const json& t = it.value();
+    if (t.contains("error")) {  // nibabel refuses it: so must respira, naming the file
+      EXPECT_NE(r.exit_code, 0) << it.key();
+      EXPECT_NE(r.out.find(it.key()), std::string::npos) << r.out;
+      continue;
+    }
     ASSERT_EQ(r.exit_code, 0) << it.key() << ": " << r.out;
     const json j = json::parse(r.out);
-    const json& t = it.value();
     SCOPED_TRACE(it.key());
     EXPECT_EQ(j["format"], t["format"]);
     EXPECT_EQ(j["shape"], t["shape"]);
@@ -50,9 +55,11 @@ TEST(InfoCli, NiftiMatchesNibabel) {
     const double sum = t["scaled_sum"];
     EXPECT_NEAR(j["scaled_sum"].get<double>(), sum, 1e-9 * std::max(1.0, std::abs(sum)));
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(j["voxel_size_m"][k].get<double>(), t["voxel_size_m"][k].get<double>(), 1e-12);
-    if (t.contains("affine_ras_m"))
-      for (int k = 0; k < 16; ++k)
+    if (t.contains("affine_ras_m")) {
+      for (int k = 0; k < 16; ++k) {
         EXPECT_NEAR(j["affine_ras_m"][k].get<double>(), t["affine_ras_m"][k].get<double>(), 1e-9) << "entry " << k;
+      }
+    }
   }
 }
 
