@@ -42,7 +42,7 @@ T Sqrt(const T& x) {
   return sqrt(x);
 }
 template <typename T>
-bool IsFinite(const T& x) {
+bool IsFiniteValue(const T& x) {
   return std::isfinite(ValueOf(x));
 }
 

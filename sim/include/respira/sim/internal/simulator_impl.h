@@ -162,7 +162,7 @@ bool Simulator<T>::CheckStep() {
     bool bad = false;
     std::string what;
     for (int k = 0; k < 3; ++k)
-      if (!IsFinite(model_->x(k, i)) || !IsFinite(model_->v(k, i))) bad = true;
+      if (!IsFiniteValue(model_->x(k, i)) || !IsFiniteValue(model_->v(k, i))) bad = true;
     if (bad) {
       what = "non-finite position or velocity";
     } else {
