@@ -306,6 +306,28 @@ inline void AppendInt(std::string& out, int64_t v) {
   out.append(buf, r.ptr);
 }
 
+// Text rows shared by the ASCII writers (OFF, PLY, VTK legacy): one vertex
+// per line "x y z", one triangle per line "3 a b c".
+inline void AppendVertexRows(std::string& s, const Eigen::MatrixX3d& V) {
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (k) s += ' ';
+      AppendDouble(s, V(i, k));
+    }
+    s += '\n';
+  }
+}
+inline void AppendTriangleRows(std::string& s, const Eigen::Matrix<int, Eigen::Dynamic, 3>& F) {
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    s += '3';
+    for (int k = 0; k < 3; ++k) {
+      s += ' ';
+      AppendInt(s, F(f, k));
+    }
+    s += '\n';
+  }
+}
+
 // Fails unless `count` items of at least `min_bytes` each fit in `available`
 // bytes: the guard that runs before any allocation sized by a file's count.
 inline void CheckCountFits(const std::string& name, const std::string& field, const char* what,

@@ -284,21 +284,8 @@ std::string WritePly(const Mesh& m, bool binary) {
     }
     return s;
   }
-  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (k) s += ' ';
-      AppendDouble(s, m.V(i, k));
-    }
-    s += '\n';
-  }
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    s += '3';
-    for (int k = 0; k < 3; ++k) {
-      s += ' ';
-      AppendInt(s, m.F(f, k));
-    }
-    s += '\n';
-  }
+  AppendVertexRows(s, m.V);
+  AppendTriangleRows(s, m.F);
   return s;
 }
 

@@ -274,26 +274,13 @@ std::string WriteVtkLegacy(const Mesh& m) {
   s += "\nASCII\nDATASET POLYDATA\nPOINTS ";
   AppendInt(s, m.V.rows());
   s += " double\n";
-  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (k) s += ' ';
-      AppendDouble(s, m.V(i, k));
-    }
-    s += '\n';
-  }
+  AppendVertexRows(s, m.V);
   s += "POLYGONS ";
   AppendInt(s, m.F.rows());
   s += ' ';
   AppendInt(s, 4 * int64_t(m.F.rows()));
   s += '\n';
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    s += '3';
-    for (int k = 0; k < 3; ++k) {
-      s += ' ';
-      AppendInt(s, m.F(f, k));
-    }
-    s += '\n';
-  }
+  AppendTriangleRows(s, m.F);
   return s;
 }
 
