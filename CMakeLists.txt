@@ -15,6 +15,9 @@ endif()
 option(RESPIRA_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RESPIRA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RESPIRA_BUILD_APPS "Build the respira command line" ON)
+# Tune for this machine's CPU (AVX2/FMA...): about 15% faster steps, but the
+# binaries may not run on another CPU. Off by default.
+option(RESPIRA_NATIVE "Compile with -march=native" OFF)
 option(RESPIRA_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 # The fuzz build compiles only the parsers (no VTK, PCL or CGAL) with clang's
 # libFuzzer; see fuzz/CMakeLists.txt and scripts/fuzz.sh.
@@ -23,6 +26,9 @@ option(RESPIRA_FUZZ "Build only the parser libraries and the libFuzzer targets (
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RespiraHelpers)
 
+if(RESPIRA_NATIVE)
+  add_compile_options(-march=native)
+endif()
 if(RESPIRA_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -166,9 +166,15 @@ bool Simulator<T>::CheckStep() {
     if (bad) {
       what = "non-finite position or velocity";
     } else {
-      const double moved = ValueOf((model_->x.col(i) - ws_.x_previous.col(i)).norm());
+      // Squared lengths: no square root per element on the fast path.
+      double moved2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double dk = ValueOf(model_->x(k, i)) - ValueOf(ws_.x_previous(k, i));
+        moved2 += dk * dk;
+      }
       const double limit = frac * ws_.shortest_edge_m[i];
-      if (moved > limit) {
+      if (moved2 > limit * limit) {
+        const double moved = std::sqrt(moved2);
         bad = true;
         std::ostringstream s;
         s << "element moved " << moved << " m in one step, more than " << frac

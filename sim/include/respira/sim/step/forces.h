@@ -3,12 +3,24 @@
 // the sum of the applied forces. Force fields (gravity), the viscous medium,
 // locally applied forces, pressure loads, Linear Actuator Forces, and the
 // shape-memory LAF of elastic regions.
+#include <type_traits>
+
 #include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
 
 namespace respira::sim {
+
+// The ring of a node read in place: Q(k, j) is coordinate k of ring node j.
+template <typename T>
+struct RingView {
+  const Matrix3X<T>& x;
+  const Index* ring;
+  int n;
+  int cols() const { return n; }
+  const T& operator()(int k, int j) const { return x(k, ring[j]); }
+};
 
 // Shape-memory forces of one region, added to `force`. Parallel over nodes;
 // the gather is in a fixed order, so the sum is the same for any thread count.
@@ -18,17 +30,76 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
   const ShapeMemory<T>& sm = region.memory;
   const int nodes = static_cast<int>(region.elements.size());
   const T k = sm.k_elasticity_N_per_m;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
-  for (int l = 0; l < nodes; ++l) {
+  // Scalar path, one node at a time (any T).
+  auto one = [&](int l) {
     const int begin = sm.ring_offset[l];
     const int n = sm.ring_offset[l + 1] - begin;
-    Eigen::Matrix<T, 3, Eigen::Dynamic, 0, 3, kMaxRing> Q(3, n);
-    for (int j = 0; j < n; ++j) Q.col(j) = x.col(sm.ring[begin + j]);
+    const RingView<T> Q{x, sm.ring.data() + begin, n};  // no copy of the ring
     auto reaction = ring_force->middleCols(begin, n);
     const Vec3<T> r = ShapeMemoryResidualAndReaction(
         Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l],
         Vec3<T>(x.col(region.elements[l])), k, reaction);
     self->col(l) = -k * r;
+  };
+  if constexpr (std::is_same_v<T, double>) {
+    // Groups of kPackLanes consecutive nodes with the same ring size and kind
+    // go through the kernel together (internal::Pack); the arithmetic is the
+    // same, so the results are bitwise those of the scalar path.
+    using internal::Pack;
+    constexpr int L = internal::kPackLanes;
+    const int groups = nodes / L;
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
+    for (int q = 0; q < groups; ++q) {
+      const int l0 = L * q;
+      int begin[L];
+      bool same = true;
+      const int n = sm.ring_offset[l0 + 1] - sm.ring_offset[l0];
+      for (int i = 0; i < L; ++i) {
+        begin[i] = sm.ring_offset[l0 + i];
+        same = same && sm.ring_offset[l0 + i + 1] - begin[i] == n && sm.ring_closed[l0 + i] == sm.ring_closed[l0];
+      }
+      if (!same) {
+        for (int i = 0; i < L; ++i) one(l0 + i);
+        continue;
+      }
+      struct GroupRing {
+        const Matrix3X<double>& x;
+        const Index* ring;
+        const int* begin;
+        int n;
+        int cols() const { return n; }
+        Pack operator()(int c, int j) const {
+          Pack p;
+          for (int i = 0; i < L; ++i) p[i] = x(c, ring[begin[i] + j]);
+          return p;
+        }
+      } Q{x, sm.ring.data(), begin, n};
+      internal::S3<Pack> p;
+      Pack alpha, beta, gamma;
+      for (int i = 0; i < L; ++i) {
+        const Index e = region.elements[l0 + i];
+        p.x[i] = x(0, e);
+        p.y[i] = x(1, e);
+        p.z[i] = x(2, e);
+        alpha[i] = sm.alpha_m[l0 + i];
+        beta[i] = sm.beta_m[l0 + i];
+        gamma[i] = sm.gamma_m[l0 + i];
+      }
+      Matrix3X<double>& rf = *ring_force;
+      const internal::S3<Pack> r = internal::ShapeMemoryKernel(
+          Q, sm.ring_closed[l0] != 0, alpha, beta, gamma, p, Pack(k), [&](int j, const internal::S3<Pack>& v) {
+            for (int i = 0; i < L; ++i) {
+              rf(0, begin[i] + j) = v.x[i];
+              rf(1, begin[i] + j) = v.y[i];
+              rf(2, begin[i] + j) = v.z[i];
+            }
+          });
+      for (int i = 0; i < L; ++i) self->col(l0 + i) = -k * Vec3<double>(r.x[i], r.y[i], r.z[i]);
+    }
+    for (int l = groups * L; l < nodes; ++l) one(l);
+  } else {
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
+    for (int l = 0; l < nodes; ++l) one(l);
   }
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
   for (int l = 0; l < nodes; ++l) {

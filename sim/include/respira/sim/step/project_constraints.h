@@ -16,6 +16,7 @@
 // i.e. of a pressure p = l / dt^2 (Pa) on the contour. It is reported gauge
 // (relative to the outside medium), positive when the content is compressed.
 #include <string>
+#include <type_traits>
 
 #include "respira/sim/contact.h"
 #include "respira/sim/layer.h"
@@ -66,38 +67,91 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   // constraint impulse cancels them exactly; with the gradient at the
   // predicted positions the mismatch acts as a follower load that slowly
   // pumps energy into tangential modes of a pressurised surface.
+  // (The loops use plain scalar 3-vectors: see internal::S3.)
+  using V = internal::S3<T>;
   const Matrix3X<T>& x0 = ws->x_previous;
+  auto at = [](const Matrix3X<T>& m, Index i) { return V{m(0, i), m(1, i), m(2, i)}; };
+  auto put = [](Matrix3X<T>& m, Eigen::Index i, const V& v) {
+    m(0, i) = v.x;
+    m(1, i) = v.y;
+    m(2, i) = v.z;
+  };
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
   for (Eigen::Index f = 0; f < nf; ++f) {
-    Vec3<T> ga, gb, gc;
-    FaceVolumeGradient<T>(x0.col(F(f, 0)), x0.col(F(f, 1)), x0.col(F(f, 2)), &ga, &gb, &gc);
-    ws->corner_gradient.col(3 * f) = ga;
-    ws->corner_gradient.col(3 * f + 1) = gb;
-    ws->corner_gradient.col(3 * f + 2) = gc;
+    // 6 grad V at the corners: b x c, c x a, a x b (the 1/6 is applied below).
+    const V a = at(x0, F(f, 0)), b = at(x0, F(f, 1)), cc = at(x0, F(f, 2));
+    put(ws->corner_gradient, 3 * f, b.cross(cc));
+    put(ws->corner_gradient, 3 * f + 1, cc.cross(a));
+    put(ws->corner_gradient, 3 * f + 2, a.cross(b));
   }
   const int nv = static_cast<int>(c.vertices.size());
+  const T sixth = T(1.0 / 6.0);
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
   for (int k = 0; k < nv; ++k) {
     const Index e = c.vertices[k];
-    Vec3<T> g = Vec3<T>::Zero();
-    for (int s = c.corner_offset[k]; s < c.corner_offset[k + 1]; ++s) g += ws->corner_gradient.col(c.corner[s]);
-    ws->direction.col(e) = g * ws->inverse_mass[e];  // 0 for pinned elements
+    V g{T(0), T(0), T(0)};
+    for (int s = c.corner_offset[k]; s < c.corner_offset[k + 1]; ++s) g += at(ws->corner_gradient, c.corner[s]);
+    put(ws->direction, e, g * (sixth * ws->inverse_mass[e]));  // 0 for pinned elements
   }
   // 6 V(l) = c0 + c1 l + c2 l^2 + c3 l^3, summed over faces in fixed blocks.
+  // With a(l) = a + l da etc.: c0 = a.(b x c), c1 = da.(b x c) + db.(c x a)
+  // + dc.(a x b), c2 = a.(db x dc) + b.(dc x da) + c.(da x db),
+  // c3 = da.(db x dc) (cyclic identities of the triple product).
   const Matrix3X<T>& d = ws->direction;
   const int nb = static_cast<int>((nf + kReductionBlock - 1) / kReductionBlock);
   ws->block_cubic.assign(static_cast<size_t>(nb), {T(0), T(0), T(0), T(0)});
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-  for (int b = 0; b < nb; ++b) {
-    std::array<T, 4> s{T(0), T(0), T(0), T(0)};
-    const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(b + 1) * kReductionBlock);
-    for (Eigen::Index f = Eigen::Index(b) * kReductionBlock; f < end; ++f) {
-      const Index a = F(f, 0), bb = F(f, 1), cc = F(f, 2);
-      const std::array<T, 4> t =
-          FaceVolumeCubic<T>(x.col(a), x.col(bb), x.col(cc), d.col(a), d.col(bb), d.col(cc));
-      for (int p = 0; p < 4; ++p) s[p] += t[p];
+  for (int blk = 0; blk < nb; ++blk) {
+    T s0 = T(0), s1 = T(0), s2 = T(0), s3 = T(0);
+    const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(blk + 1) * kReductionBlock);
+    Eigen::Index f = Eigen::Index(blk) * kReductionBlock;
+    if constexpr (std::is_same_v<T, double>) {
+      // kPackLanes faces at a time (see internal::Pack); lanes are summed in
+      // a fixed order at the end of the block, so the result still does not
+      // depend on the thread count.
+      using internal::Pack;
+      using P3 = internal::S3<Pack>;
+      constexpr int L = internal::kPackLanes;
+      Pack p0(0.0), p1(0.0), p2(0.0), p3(0.0);
+      auto gather = [&](const Matrix3X<double>& m, const Eigen::Index* rows, int corner) {
+        P3 v;
+        for (int i = 0; i < L; ++i) {
+          const Index e = F(rows[i], corner);
+          v.x[i] = m(0, e);
+          v.y[i] = m(1, e);
+          v.z[i] = m(2, e);
+        }
+        return v;
+      };
+      for (; f + L <= end; f += L) {
+        Eigen::Index rows[L];
+        for (int i = 0; i < L; ++i) rows[i] = f + i;
+        const P3 a = gather(x, rows, 0), b = gather(x, rows, 1), cc = gather(x, rows, 2);
+        const P3 da = gather(d, rows, 0), db = gather(d, rows, 1), dc = gather(d, rows, 2);
+        const P3 bc = b.cross(cc), dbdc = db.cross(dc);
+        p0 += a.dot(bc);
+        p1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
+        p2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
+        p3 += da.dot(dbdc);
+      }
+      for (int i = 0; i < L; ++i) {
+        s0 += p0[i];
+        s1 += p1[i];
+        s2 += p2[i];
+        s3 += p3[i];
+      }
     }
-    ws->block_cubic[b] = s;
+    for (; f < end; ++f) {
+      const Index ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
+      const V a = at(x, ia), b = at(x, ib), cc = at(x, ic);
+      const V da = at(d, ia), db = at(d, ib), dc = at(d, ic);
+      const V bc = b.cross(cc), dbdc = db.cross(dc);
+      s0 += a.dot(bc);
+      s1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
+      s2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
+      s3 += da.dot(dbdc);
+    }
+    ws->block_cubic[blk] = {s0, s1, s2, s3};
   }
   std::array<T, 4> coef{T(0), T(0), T(0), T(0)};
   for (const auto& s : ws->block_cubic)
