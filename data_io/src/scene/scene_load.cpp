@@ -1,8 +1,8 @@
 // JSON scene -> sim::Model. See respira/data_io/scene.h and docs/SCENE_FORMAT.md.
 //
 // The parser walks the document once, in a fixed order (simulation,
-// environment, regions, compartments, loads, constraints, monitors, output),
-// and feeds a sim::ModelBuilder. Every check that the builder would make late
+// environment, regions, compartments, loads, constraints, joints, links,
+// contacts, monitors, output), and feeds a sim::ModelBuilder. Every check that the builder would make late
 // (in Build) and that can be attributed to one JSON item is made here first,
 // so that the message points at that item; the remaining sim::ModelError
 // messages name a region / load / compartment and are mapped back to its
@@ -61,6 +61,7 @@ struct RegionEntry {
   Mesh mesh_m;  // in metres
   std::string mesh_label;  // file name or "inline mesh", for messages
   bool closed = false;      // closed, manifold, consistently oriented
+  sim::RegionKind kind = sim::RegionKind::kElastic;
 };
 
 class SceneParser {
@@ -70,7 +71,7 @@ class SceneParser {
   Scene Parse(const Json& root_json) {
     const Node root(root_json, "", &file_);
     root.Keys({"format", "version", "description", "simulation", "environment", "regions", "compartments",
-               "loads", "constraints", "monitors", "output"});
+               "loads", "constraints", "joints", "links", "contacts", "monitors", "output"});
     const Node format = root.Required("format");
     if (format.String() != "respira-scene")
       format.Fail("expected \"respira-scene\", got \"" + format.String() + "\"");
@@ -88,6 +89,9 @@ class SceneParser {
     if (auto c = root.Optional("compartments")) ParseCompartments(*c);
     if (auto l = root.Optional("loads")) ParseLoads(*l);
     if (auto c = root.Optional("constraints")) ParseConstraints(*c);
+    if (auto j = root.Optional("joints")) ParseJoints(*j);
+    if (auto l = root.Optional("links")) ParseLinks(*l);
+    if (auto c = root.Optional("contacts")) ParseContacts(*c);
     if (auto m = root.Optional("monitors")) ParseMonitors(*m);
     if (auto o = root.Optional("output")) {
       o->Keys({"directory"});
@@ -197,7 +201,7 @@ class SceneParser {
     for (size_t i = 0; i < count; ++i) {
       const Node r = n.At(i);
       r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "damping_N_s_per_m", "closed",
-              "share_tolerance_m"});
+              "share_tolerance_m", "rigid", "contraction", "layer"});
       RegionEntry entry;
       entry.pointer = r.pointer();
       entry.name = ParseName(r.Required("name"));
@@ -208,27 +212,200 @@ class SceneParser {
         if (!sim::RegionKindFromString(k->String(), &p.kind))
           k->Fail("unknown region kind \"" + k->String() + "\" (expected rigid, elastic, muscular or layer)");
       }
-      p.mass_kg = r.Required("mass_kg").Positive();
+      entry.kind = p.kind;
+      const char* kind_name = sim::RegionKindToString(p.kind);
+      // Kind-specific objects belong to their kind only.
+      const std::pair<const char*, sim::RegionKind> specific[] = {
+          {"rigid", sim::RegionKind::kRigid}, {"contraction", sim::RegionKind::kMuscular},
+          {"layer", sim::RegionKind::kLayer}};
+      for (const auto& [key, kind] : specific)
+        if (p.kind != kind && r.Has(key))
+          r.Child(key).Fail(std::string("\"") + key + "\" applies to " + sim::RegionKindToString(kind) +
+                            " regions, not " + kind_name);
+      // A layer is passive (placed from what it follows): its mass only
+      // matters for reporting, hence optional.
+      double layer_mass_kg = 1e-3;
+      if (p.kind == sim::RegionKind::kLayer) {
+        if (auto m = r.Optional("mass_kg")) layer_mass_kg = m->Positive();
+      } else {
+        p.mass_kg = r.Required("mass_kg").Positive();
+      }
       if (p.kind == sim::RegionKind::kElastic || p.kind == sim::RegionKind::kMuscular)
         p.k_elasticity_N_per_m = r.Required("k_elasticity_N_per_m").NonNegative();
       else if (auto k = r.Optional("k_elasticity_N_per_m"))
-        k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") +
-                sim::RegionKindToString(p.kind));
+        k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") + kind_name);
+      if (p.kind == sim::RegionKind::kLayer) {
+        for (const char* key : {"damping_N_s_per_m", "share_tolerance_m"})
+          if (r.Has(key))
+            r.Child(key).Fail(std::string(key) + " does not apply to a layer (it has no dynamics and shares no element)");
+      }
       if (auto d = r.Optional("damping_N_s_per_m")) p.damping_N_s_per_m = d->NonNegative();
       if (auto c = r.Optional("closed")) p.require_closed = c->Bool();
       if (auto s = r.Optional("share_tolerance_m")) p.share_tolerance_m = s->NonNegative();
+      if (p.kind == sim::RegionKind::kRigid) {
+        if (auto rg = r.Optional("rigid")) ParseRigid(*rg, &p);
+      }
       const Node mesh_node = r.Required("mesh");
       entry.mesh_m = ParseMesh(mesh_node, &entry.mesh_label);
       const MeshReport report = CheckMesh(entry.mesh_m);
       entry.closed = report.closed && report.manifold && report.oriented;
       if (p.require_closed) RequireClosed(entry, "the region has \"closed\": true");
+      if (p.kind == sim::RegionKind::kRigid && p.rigid_motion == sim::RigidMotion::kFree)
+        RequireClosed(entry, "a free rigid region needs a closed surface for its inertia");
       try {
-        builder_.AddRegion(entry.name, entry.mesh_m.V, entry.mesh_m.F, p);
+        if (p.kind == sim::RegionKind::kLayer) {
+          const Node l = r.Required("layer");
+          l.Keys({"follows", "offset_m"});
+          const Node fs_node = l.Required("follows");
+          const size_t nf = fs_node.ArraySize();
+          if (nf == 0) fs_node.Fail("expected at least one region name");
+          std::vector<std::string> follows;
+          for (size_t k = 0; k < nf; ++k) {
+            const std::string f = fs_node.At(k).String();
+            if (std::count(follows.begin(), follows.end(), f)) fs_node.At(k).Fail("region \"" + f + "\" is listed twice");
+            if (f == entry.name) fs_node.At(k).Fail("a layer cannot follow itself");
+            follows.push_back(f);
+            // Checked once every region is known (a layer may follow later regions).
+            pending_follows_.push_back({f, fs_node.At(k).pointer()});
+          }
+          std::optional<double> offset;
+          if (auto o = l.Optional("offset_m")) offset = o->Number();
+          builder_.AddLayerRegion(entry.name, entry.mesh_m.V, entry.mesh_m.F, follows, offset, layer_mass_kg);
+        } else {
+          builder_.AddRegion(entry.name, entry.mesh_m.V, entry.mesh_m.F, p);
+        }
       } catch (const sim::ModelError& e) {
         r.Fail(e.what());
       }
+      if (p.kind == sim::RegionKind::kMuscular) {
+        if (auto c = r.Optional("contraction")) ParseContraction(*c, entry);
+      }
       regions_.push_back(std::move(entry));
     }
+    for (const auto& [name, pointer] : pending_follows_) {
+      const RegionEntry* followed = FindRegionEntry(name);
+      if (followed == nullptr)
+        throw IoError(file_, pointer, "a layer follows no region named \"" + name + "\"");
+      if (followed->kind == sim::RegionKind::kLayer)
+        throw IoError(file_, pointer, "a layer cannot follow another layer (\"" + name + "\")");
+    }
+  }
+
+  const RegionEntry* FindRegionEntry(const std::string& name) const {
+    for (const RegionEntry& r : regions_)
+      if (r.name == name) return &r;
+    return nullptr;
+  }
+
+  // regions[].rigid: {"motion": "free"|"fixed"|"driven", "drive": {...}}.
+  void ParseRigid(const Node& n, sim::RegionParameters* p) const {
+    n.Keys({"motion", "drive"});
+    if (auto m = n.Optional("motion")) {
+      if (!sim::RigidMotionFromString(m->String(), &p->rigid_motion))
+        m->Fail("unknown rigid motion \"" + m->String() + "\" (expected free, fixed or driven)");
+    }
+    auto d = n.Optional("drive");
+    if (p->rigid_motion != sim::RigidMotion::kDriven) {
+      if (d) d->Fail("a drive needs \"motion\": \"driven\"");
+      return;
+    }
+    if (!d) n.Fail("a driven rigid region needs a \"drive\"");
+    d->Keys({"axis", "pivot_m", "angle_events_rad", "translation_m", "translation_events"});
+    if (!d->Has("angle_events_rad") && !d->Has("translation_events"))
+      d->Fail("a drive needs \"angle_events_rad\" and/or \"translation_events\"");
+    if (d->Has("angle_events_rad") != d->Has("axis"))
+      d->Fail("\"angle_events_rad\" and \"axis\" go together (a rotation needs both)");
+    if (d->Has("translation_events") != d->Has("translation_m"))
+      d->Fail("\"translation_events\" and \"translation_m\" go together");
+    if (auto a = d->Optional("axis")) {
+      p->drive_axis = a->Vector3();
+      if (!(p->drive_axis.norm() > 0)) a->Fail("the drive axis is zero");
+      p->drive_axis.normalize();
+    }
+    if (auto pv = d->Optional("pivot_m")) p->drive_pivot_m = pv->Vector3();
+    if (auto e = d->Optional("angle_events_rad")) p->drive_angle_rad = ParseEvents(*e);
+    if (auto t = d->Optional("translation_m")) p->drive_translation_m = t->Vector3();
+    if (auto e = d->Optional("translation_events")) p->drive_translation_factor = ParseEvents(*e);
+  }
+
+  // regions[].contraction of a muscular region.
+  void ParseContraction(const Node& n, const RegionEntry& entry) {
+    n.Keys({"k_N_per_m", "rims", "direction", "min_abs_cos", "max_contraction", "activation"});
+    const double k = n.Required("k_N_per_m").NonNegative();
+    if (n.Has("rims") == n.Has("direction"))
+      n.Fail("give exactly one of \"rims\" (attachment vertex lists) and \"direction\"");
+    std::vector<int> rim_a, rim_b;
+    Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+    const long long nv = static_cast<long long>(entry.mesh_m.V.rows());
+    if (auto rims = n.Optional("rims")) {
+      rims->Keys({"a", "b"});
+      for (const char* side : {"a", "b"}) {
+        const Node list = rims->Required(side);
+        const size_t count = list.ArraySize();
+        if (count == 0) list.Fail("expected at least one vertex index");
+        std::vector<int>& rim = side[0] == 'a' ? rim_a : rim_b;
+        for (size_t i = 0; i < count; ++i) rim.push_back(static_cast<int>(list.At(i).Integer(0, nv - 1)));
+      }
+      for (int v : rim_a)
+        if (std::count(rim_b.begin(), rim_b.end(), v))
+          rims->Fail("vertex " + std::to_string(v) + " is on both rims");
+    } else {
+      const Node dn = n.Child("direction");
+      direction = dn.Vector3();
+      if (!(direction.norm() > 0)) dn.Fail("the contraction direction is zero");
+    }
+    sim::FibreOptions fibres;
+    if (auto c = n.Optional("min_abs_cos")) {
+      fibres.min_abs_cos = c->Number();
+      if (!(fibres.min_abs_cos >= 0 && fibres.min_abs_cos <= 1))
+        c->Fail("expected a number in [0, 1], got " + Node::Format(fibres.min_abs_cos));
+    }
+    if (auto c = n.Optional("max_contraction")) {
+      fibres.max_contraction = c->Number();
+      if (!(fibres.max_contraction >= 0 && fibres.max_contraction < 1))
+        c->Fail("expected a number in [0, 1), got " + Node::Format(fibres.max_contraction));
+    }
+    const Node an = n.Required("activation");
+    const sim::Activation activation = ParseActivation(an);
+    try {
+      builder_.AddMuscleContraction(entry.name, rim_a, rim_b, direction, k, activation, fibres);
+    } catch (const sim::ModelError& e) {
+      n.Fail(e.what());
+    }
+  }
+
+  // {"events": [[t_s, a], ...]} or {"periodic": {...}}; a in [0, 1].
+  sim::Activation ParseActivation(const Node& n) const {
+    n.Keys({"events", "periodic"});
+    if (n.Has("events") == n.Has("periodic")) n.Fail("give exactly one of \"events\" and \"periodic\"");
+    sim::Activation a;
+    if (auto e = n.Optional("events")) {
+      a = sim::Activation::Events(ParseEvents(*e));
+      for (size_t i = 0; i < e->json().size(); ++i) {
+        const Node v = e->At(i).At(1);
+        const double x = v.Number();
+        if (!(x >= 0 && x <= 1)) v.Fail("an activation must lie in [0, 1], got " + Node::Format(x));
+      }
+    } else {
+      const Node p = n.Child("periodic");
+      p.Keys({"period_s", "contraction_s", "relaxation_s", "start_s", "peak"});
+      sim::PeriodicActivation pa;
+      pa.period_s = p.Required("period_s").Positive();
+      pa.contraction_s = p.Required("contraction_s").Positive();
+      pa.relaxation_s = p.Required("relaxation_s").Positive();
+      if (auto s = p.Optional("start_s")) pa.start_s = s->Number();
+      if (auto pk = p.Optional("peak")) {
+        pa.peak = pk->Number();
+        if (!(pa.peak >= 0 && pa.peak <= 1)) pk->Fail("expected a number in [0, 1], got " + Node::Format(pa.peak));
+      }
+      if (pa.contraction_s + pa.relaxation_s > pa.period_s)
+        p.Fail("contraction_s + relaxation_s (" + Node::Format(pa.contraction_s + pa.relaxation_s) +
+               " s) exceeds period_s (" + Node::Format(pa.period_s) + " s)");
+      a = sim::Activation::Periodic(pa);
+    }
+    std::string error;
+    if (!a.IsValid(&error)) n.Fail(error);
+    return a;
   }
 
   void RequireClosed(const RegionEntry& entry, const std::string& why) const {
@@ -404,6 +581,93 @@ class SceneParser {
     }
   }
 
+  // ---- joints, links, contacts
+
+  // A region reference that must be a rigid region.
+  const RegionEntry& RigidRegion(const Node& n) const {
+    const RegionEntry& r = regions_[RegionIndex(n)];
+    if (r.kind != sim::RegionKind::kRigid)
+      n.Fail("a joint connects rigid regions; \"" + r.name + "\" is " + sim::RegionKindToString(r.kind));
+    return r;
+  }
+
+  void ParseJoints(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node j = n.At(i);
+      j.Keys({"name", "type", "region_a", "region_b", "anchor_m", "axis"});
+      const std::string name = ItemName(j, "joint", i, &joint_ptr_);
+      const Node type = j.Required("type");
+      const std::string a = RigidRegion(j.Required("region_a")).name;
+      std::string b;  // empty: the world
+      if (auto rb = j.Optional("region_b")) {
+        b = RigidRegion(*rb).name;
+        if (b == a) rb->Fail("a joint needs two different regions (omit region_b for the world)");
+      }
+      const Eigen::Vector3d anchor = j.Required("anchor_m").Vector3();
+      try {
+        if (type.String() == "ball") {
+          if (auto ax = j.Optional("axis")) ax->Fail("a ball joint has no axis (use \"type\": \"hinge\")");
+          builder_.AddBallJoint(name, a, b, anchor);
+        } else if (type.String() == "hinge") {
+          const Node ax = j.Required("axis");
+          const Eigen::Vector3d axis = ax.Vector3();
+          if (!(axis.norm() > 0)) ax.Fail("the hinge axis is zero");
+          builder_.AddHingeJoint(name, a, b, anchor, axis);
+        } else {
+          type.Fail("unknown joint type \"" + type.String() + "\" (expected ball or hinge)");
+        }
+      } catch (const sim::ModelError& e) {
+        j.Fail(e.what());
+      }
+    }
+  }
+
+  void ParseLinks(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node l = n.At(i);
+      l.Keys({"name", "region_a", "vertex_a", "region_b", "k_N_per_m", "rest_length_m"});
+      const std::string name = ItemName(l, "link", i, &link_ptr_);
+      const RegionEntry& a = regions_[RegionIndex(l.Required("region_a"))];
+      const int vertex = static_cast<int>(
+          l.Required("vertex_a").Integer(0, static_cast<long long>(a.mesh_m.V.rows()) - 1));
+      const Node bn = l.Required("region_b");
+      const RegionEntry& b = regions_[RegionIndex(bn)];
+      if (b.name == a.name) bn.Fail("a link joins two different regions");
+      const double k = l.Required("k_N_per_m").NonNegative();
+      double rest = -1.0;  // the builder's "distance at rest"
+      if (auto r = l.Optional("rest_length_m")) rest = r->NonNegative();
+      try {
+        builder_.AddElasticLink(name, a.name, vertex, b.name, k, rest);
+      } catch (const sim::ModelError& e) {
+        l.Fail(e.what());
+      }
+    }
+  }
+
+  void ParseContacts(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node c = n.At(i);
+      c.Keys({"name", "region_a", "region_b", "margin_m"});
+      const std::string name = ItemName(c, "contact", i, &contact_ptr_);
+      const RegionEntry& a = regions_[RegionIndex(c.Required("region_a"))];
+      const Node bn = c.Required("region_b");
+      const RegionEntry& b = regions_[RegionIndex(bn)];
+      if (b.name == a.name) bn.Fail("a contact is between two different regions");
+      if (!b.closed)
+        bn.Fail("a contact needs region_b to be a closed surface; region \"" + b.name + "\" is not closed");
+      double margin = 0.0;
+      if (auto m = c.Optional("margin_m")) margin = m->NonNegative();
+      try {
+        builder_.AddContact(name, a.name, b.name, margin);
+      } catch (const sim::ModelError& e) {
+        c.Fail(e.what());
+      }
+    }
+  }
+
   // ---- monitors
 
   void ParseMonitors(const Node& n) {
@@ -456,9 +720,13 @@ class SceneParser {
     if (auto n = quoted("region"))
       for (const RegionEntry& r : regions_)
         if (r.name == *n) return r.pointer;
+    if (auto n = quoted("muscle"))
+      for (const RegionEntry& r : regions_)
+        if (r.name == *n) return r.pointer + "/contraction";
     const std::pair<const char*, const std::map<std::string, std::string>*> maps[] = {
         {"compartment", &compartment_ptr_}, {"local force", &load_ptr_},      {"pressure load", &load_ptr_},
-        {"imposed displacement", &constraint_ptr_}, {"tracked element", &tracked_ptr_}};
+        {"imposed displacement", &constraint_ptr_}, {"tracked element", &tracked_ptr_},
+        {"joint", &joint_ptr_}, {"link", &link_ptr_}, {"contact", &contact_ptr_}};
     for (const auto& [prefix, map] : maps)
       if (auto n = quoted(prefix)) {
         auto it = map->find(*n);
@@ -471,7 +739,10 @@ class SceneParser {
   fs::path base_dir_;
   sim::ModelBuilder builder_;
   std::vector<RegionEntry> regions_;
-  std::map<std::string, std::string> compartment_ptr_, load_ptr_, constraint_ptr_, tracked_ptr_;
+  std::map<std::string, std::string> compartment_ptr_, load_ptr_, constraint_ptr_, tracked_ptr_, joint_ptr_,
+      link_ptr_, contact_ptr_;
+  // Names followed by layers, with the pointer of the reference.
+  std::vector<std::pair<std::string, std::string>> pending_follows_;
 };
 
 // JSON parsing that rejects duplicate keys (nlohmann keeps the last one
