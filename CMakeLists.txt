@@ -15,9 +15,13 @@ endif()
 option(RESPIRA_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RESPIRA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RESPIRA_BUILD_APPS "Build the respira command line" ON)
-# Tune for this machine's CPU (AVX2/FMA...): about 15% faster steps, but the
-# binaries may not run on another CPU. Off by default.
-option(RESPIRA_NATIVE "Compile with -march=native" OFF)
+# Instruction set. "auto" compiles for x86-64-v3 (AVX2, FMA: Haswell, Zen and
+# later) when the build machine has it -- the simulator's packed kernels are
+# about 25% faster -- and for the compiler's default otherwise. Set
+# RESPIRA_ARCH=default for binaries that must run on older CPUs, or native.
+# Floating-point contraction stays off (ISO C++ mode), so results do not
+# depend on the choice beyond round-off of vectorised library code.
+set(RESPIRA_ARCH "auto" CACHE STRING "auto, x86-64-v3, native or default")
 option(RESPIRA_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 # The fuzz build compiles only the parsers (no VTK, PCL or CGAL) with clang's
 # libFuzzer; see fuzz/CMakeLists.txt and scripts/fuzz.sh.
@@ -26,9 +30,6 @@ option(RESPIRA_FUZZ "Build only the parser libraries and the libFuzzer targets (
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RespiraHelpers)
 
-if(RESPIRA_NATIVE)
-  add_compile_options(-march=native)
-endif()
 if(RESPIRA_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -48,6 +49,19 @@ if(RESPIRA_FUZZ)
   add_subdirectory(data_io)
   add_subdirectory(fuzz)
   return()
+endif()
+
+if(RESPIRA_ARCH STREQUAL "auto")
+  include(CheckCXXSourceRuns)
+  check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1; }"
+                        RESPIRA_CPU_HAS_X86_64_V3)
+  if(RESPIRA_CPU_HAS_X86_64_V3)
+    add_compile_options(-march=x86-64-v3)
+  endif()
+elseif(RESPIRA_ARCH STREQUAL "x86-64-v3" OR RESPIRA_ARCH STREQUAL "native")
+  add_compile_options(-march=${RESPIRA_ARCH})
+elseif(NOT RESPIRA_ARCH STREQUAL "default")
+  message(FATAL_ERROR "RESPIRA_ARCH must be auto, x86-64-v3, native or default (got '${RESPIRA_ARCH}')")
 endif()
 
 add_subdirectory(sim)

@@ -103,9 +103,18 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
   }
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
   for (int l = 0; l < nodes; ++l) {
-    Vec3<T> f = self->col(l);
-    for (int s = sm.in_offset[l]; s < sm.in_offset[l + 1]; ++s) f += ring_force->col(sm.in_slot[s]);
-    force->col(region.elements[l]) += f;
+    // Scalar sums: fewer instructions than Eigen's packets for 3-vectors.
+    T fx = (*self)(0, l), fy = (*self)(1, l), fz = (*self)(2, l);
+    for (int s = sm.in_offset[l]; s < sm.in_offset[l + 1]; ++s) {
+      const int slot = sm.in_slot[s];
+      fx += (*ring_force)(0, slot);
+      fy += (*ring_force)(1, slot);
+      fz += (*ring_force)(2, slot);
+    }
+    const Index e = region.elements[l];
+    (*force)(0, e) += fx;
+    (*force)(1, e) += fy;
+    (*force)(2, e) += fz;
   }
 }
 
