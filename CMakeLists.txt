@@ -15,6 +15,7 @@ endif()
 option(RESPIRA_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RESPIRA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RESPIRA_BUILD_APPS "Build the respira command line" ON)
+option(RESPIRA_BUILD_EXAMPLES "Build the examples in examples/" ON)
 # Instruction set. "auto" compiles for x86-64-v3 (AVX2, FMA: Haswell, Zen and
 # later) when the build machine has it -- the simulator's packed kernels are
 # about 25% faster -- and for the compiler's default otherwise. Set
@@ -74,6 +75,9 @@ add_subdirectory(registration)
 add_subdirectory(calibration)
 if(RESPIRA_BUILD_APPS)
   add_subdirectory(apps)
+endif()
+if(RESPIRA_BUILD_EXAMPLES)
+  add_subdirectory(examples)
 endif()
 if(RESPIRA_BUILD_TESTS)
   enable_testing()
