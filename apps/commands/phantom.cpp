@@ -24,6 +24,7 @@
 #include "respira/sim/geometry.h"
 #include "respira/sim/shapes.h"
 #include "respira/sim/simulator.h"
+#include "respira/sim/trunk_shapes.h"
 
 namespace respira::apps {
 
@@ -366,18 +367,399 @@ void AddRbcPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->callback([a, &run] { run = [a] { return RunRbcPhantom(*a); }; });
 }
 
+// ---------------------------------------------------------------- trunk
+
+struct TrunkArgs {
+  std::string out;
+  double height_m = 0.6;   // pelvic floor to the top of the rib cage
+  double width_m = 0.32;   // lateral extent of the lowest ribs
+  double depth_m = 0.22;   // antero-posterior extent of the lowest ribs
+  int ribs = 12;           // rib pairs
+  double mean_edge_m = 0.01;
+  std::string posture = "none";  // supine (gravity -y), upright (-z), none
+  double duration_s = 4.0;
+  double period_s = 4.0;
+  double contraction_s = 1.5;
+  double relaxation_s = 1.5;
+  double activation_peak = 1.0;
+  double diaphragm_k_N_per_m = 60.0;    // contraction LAF stiffness per fibre segment
+  double max_contraction = 0.3;
+  double abdomen_k_N_per_m = 5.0;       // abdomen shape memory per node
+  double diaphragm_k_elasticity_N_per_m = 5.0;
+  double sternum_link_k_N_per_m = 200.0;
+  double rim_link_k_N_per_m = 5.0;
+  double tendon_link_k_N_per_m = 10.0;
+  double damping_time_s = 0.2;
+  double time_step_s = 1e-3;  // 0: half the critical time step (rounded)
+};
+
+std::string RibName(int side, int i) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "rib_%c%02d", side > 0 ? 'R' : 'L', i + 1);
+  return buf;
+}
+
+// Writes V, F (m) as DIR/name.ply and returns the scene's mesh object.
+Json WriteTrunkMesh(const std::string& dir, const std::string& name, const Eigen::MatrixX3d& V,
+                    const sim::MatrixX3i& F) {
+  data_io::Mesh mesh;
+  mesh.V = V;
+  mesh.F = F;
+  mesh.unit = data_io::LengthUnit::kMetre;
+  data_io::WriteMesh(dir + "/" + name + ".ply", mesh);
+  return Json::object_t{{"file", name + ".ply"}, {"units", "m"}};
+}
+
+// The smallest icosphere level (1..7) whose mapped surface has a mean edge
+// <= target_m (7 if none).
+template <typename Make>
+int LevelForMeanEdge(double target_m, Make make) {
+  for (int level = 1; level < 7; ++level)
+    if (make(level) <= target_m) return level;
+  return 7;
+}
+
+// The generic trunk (the source paper's Figure 4), RAS, metres; z = 0 is the
+// diaphragm rim. Parts:
+//  - spine: fixed rigid box along z, posterior;
+//  - ribs: N pairs of free rigid box tubes along half ellipses from the spine
+//    to the front, sloping down anteriorly by 6 cm, each hinged to the spine
+//    at its posterior end about the horizontal tangent of its neck (pump
+//    handle: elevation swings the anterior end up and forward); the anterior
+//    ends of the first min(7, N) pairs are tied by elastic links (the four
+//    end-cap vertices) to a free rigid sternum, the others to the rib above
+//    (the costal margin): the paper's "elastic joints along the sternum";
+//  - diaphragm: a muscular dome (apex 0.12 height above the rim), its rim
+//    vertices tied by elastic links to the nearest rib, contracting along
+//    rim-to-apex fibres (rims: the dome's boundary and the ring within 0.2 of
+//    the apex in normalised radius) with a periodic activation;
+//  - abdomen: elastic, closing the dome from below (shared rim vertices),
+//    its pelvic floor (lowest 3 cm) fixed; compartment
+//    "abdomen_compartment" = diaphragm + abdomen, incompressible;
+//  - layers: "lungs" (a lens above the dome inside the ribs, following the
+//    ribs and the diaphragm, each node at its rest distance) and "skin"
+//    (an ellipsoid around the trunk following the ribs, the sternum and the
+//    abdomen).
+int RunTrunkPhantom(const TrunkArgs& a) {
+  if (!(a.height_m > 0) || !(a.width_m > 0) || !(a.depth_m > 0) || !(a.mean_edge_m > 0) || !(a.duration_s >= 0) ||
+      !(a.time_step_s >= 0) || !(a.damping_time_s > 0) || !std::isfinite(a.height_m) || !std::isfinite(a.width_m) ||
+      !std::isfinite(a.depth_m) || !std::isfinite(a.mean_edge_m) || !std::isfinite(a.duration_s))
+    throw data_io::IoError("command line", "", "trunk parameters must be positive and finite");
+  if (a.ribs < 2 || a.ribs > 24) throw data_io::IoError("--ribs", "", "the number of rib pairs must be in 2..24");
+  if (a.mean_edge_m > 0.1 * a.depth_m)
+    throw data_io::IoError("--mean-edge-m", "", "the mean edge must not exceed a tenth of the depth");
+  Json gravity;
+  if (a.posture == "supine") gravity = Json::array({0.0, -9.81, 0.0});
+  else if (a.posture == "upright") gravity = Json::array({0.0, 0.0, -9.81});
+  else if (a.posture == "none") gravity = Json::array({0.0, 0.0, 0.0});
+  else throw data_io::IoError("--posture", "", "expected supine, upright or none, got '" + a.posture + "'");
+  data_io::MakeDirectories(a.out);
+  using O = Json::object_t;
+  const int N = a.ribs;
+  const double H = a.height_m, W = a.width_m, D = a.depth_m;
+  const double z_top = 0.5 * H;           // posterior end of the first rib
+  const double z_pelvis = -0.45 * H;      // bottom of the abdomen
+  const double drop = 0.1 * H;            // anterior slope of each rib
+  const double z_low = 0.6 * drop;        // posterior end of the lowest rib
+  const double rib_w = 0.012, rib_h = 0.008;
+  const double end_x = 0.03;              // |x| of the rib ends, next to the spine and the sternum
+  const double dome_h = 0.12 * H;
+  Json regions = Json::array(), joints = Json::array(), links = Json::array(), track = Json::array();
+  std::vector<std::string> rib_names;
+
+  // Spine.
+  double B_max = 0;
+  std::vector<double> A(N), B(N), zp(N), gap(N);
+  for (int i = 0; i < N; ++i) {
+    const double f = (i + 1.0) / N;
+    A[i] = 0.5 * W * (0.55 + 0.45 * std::sqrt(f));
+    B[i] = 0.5 * D * (0.6 + 0.4 * std::sqrt(f));
+    zp[i] = z_top - (z_top - z_low) * i / (N - 1.0);
+    gap[i] = std::asin(end_x / A[i]);
+    B_max = std::max(B_max, B[i]);
+  }
+  {
+    Eigen::MatrixX3d path(2, 3);
+    path << 0, -(B_max + 0.02), z_pelvis, 0, -(B_max + 0.02), z_top + 0.03;
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    sim::MakeBoxTube(path, 0.03, 0.03, &V, &F);
+    regions.push_back(O{{"name", "spine"}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, "spine", V, F)},
+                        {"mass_kg", 1.0}, {"rigid", O{{"motion", "fixed"}}}});
+  }
+  // Ribs.
+  std::vector<Eigen::MatrixX3d> rib_V;
+  std::vector<std::string> rib_region;
+  int rigid_nodes = 8;
+  for (int i = 0; i < N; ++i)
+    for (int side : {1, -1}) {
+      const Eigen::MatrixX3d line = sim::RibCentreLine(A[i], B[i], zp[i], drop, gap[i], side, a.mean_edge_m);
+      Eigen::MatrixX3d V;
+      sim::MatrixX3i F;
+      sim::MakeBoxTube(line, rib_w, rib_h, &V, &F);
+      const std::string name = RibName(side, i);
+      regions.push_back(O{{"name", name}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, name, V, F)},
+                          {"mass_kg", 0.08}, {"damping_N_s_per_m", 0.08 / V.rows() / a.damping_time_s},
+                          {"rigid", O{{"motion", "free"}}}});
+      rib_V.push_back(V);
+      rib_region.push_back(name);
+      rib_names.push_back(name);
+      rigid_nodes += static_cast<int>(V.rows());
+      Eigen::Vector3d axis = (line.row(1) - line.row(0)).transpose();
+      axis.z() = 0;
+      joints.push_back(O{{"name", "costovertebral_" + name.substr(4)}, {"type", "hinge"}, {"region_a", name},
+                         {"region_b", "spine"},
+                         {"anchor_m", Json::array({line(0, 0), line(0, 1), line(0, 2)})},
+                         {"axis", Json::array({axis.x(), axis.y(), axis.z()})}});
+    }
+  // Sternum along the anterior ends of the true ribs.
+  const int n_true = std::min(7, N);
+  {
+    const double y0 = B[0] * std::cos(gap[0]) , y1 = B[n_true - 1] * std::cos(gap[n_true - 1]);
+    Eigen::MatrixX3d path(2, 3);
+    path << 0, y0, zp[0] - drop + 0.02, 0, y1, zp[n_true - 1] - drop - 0.02;
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    sim::MakeBoxTube(path, 0.03, 0.012, &V, &F);
+    regions.push_back(O{{"name", "sternum"}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, "sternum", V, F)},
+                        {"mass_kg", 0.1}, {"damping_N_s_per_m", 0.1 / 8 / a.damping_time_s},
+                        {"rigid", O{{"motion", "free"}}}});
+  }
+  for (int i = 0; i < N; ++i)
+    for (int s = 0; s < 2; ++s) {
+      const int r = 2 * i + s;
+      const int last = static_cast<int>(rib_V[r].rows()) - 4;
+      const std::string to = i < n_true ? "sternum" : rib_region[r - 2];
+      for (int k = 0; k < 4; ++k)
+        links.push_back(O{{"name", "costal_" + rib_region[r].substr(4) + "_" + std::to_string(k)},
+                          {"region_a", rib_region[r]}, {"vertex_a", last + k}, {"region_b", to},
+                          {"k_N_per_m", a.sternum_link_k_N_per_m}});
+    }
+
+  // Diaphragm + abdomen.
+  const double a_d = A[N - 1] - 0.02, b_d = B[N - 1] - 0.02;
+  const double abd_depth = -z_pelvis;
+  auto cavity_edge = [&](int level) {
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i Fd, Fa;
+    sim::MakeDomeAbdomen(level, a_d, b_d, 0.0, dome_h, abd_depth, &V, &Fd, &Fa);
+    sim::MatrixX3i F(Fd.rows() + Fa.rows(), 3);
+    F << Fd, Fa;
+    return sim::MeanEdgeLength(V, F);
+  };
+  const int cavity_level = LevelForMeanEdge(a.mean_edge_m, cavity_edge);
+  Eigen::MatrixX3d Vc;
+  sim::MatrixX3i Fd, Fa;
+  sim::MakeDomeAbdomen(cavity_level, a_d, b_d, 0.0, dome_h, abd_depth, &Vc, &Fd, &Fa);
+  Eigen::MatrixX3d Vd, Va;
+  sim::MatrixX3i Fd2, Fa2;
+  std::vector<int> orig_d, orig_a;
+  sim::ExtractSubmesh(Vc, Fd, &Vd, &Fd2, &orig_d);
+  sim::ExtractSubmesh(Vc, Fa, &Va, &Fa2, &orig_a);
+  const std::vector<int> rim = sim::BoundaryVertices(Fd2, static_cast<int>(Vd.rows()));
+  std::vector<int> apex_ring;
+  int apex_vertex = 0;
+  for (int i = 0; i < Vd.rows(); ++i) {
+    const double r2 = std::pow(Vd(i, 0) / a_d, 2) + std::pow(Vd(i, 1) / b_d, 2);
+    if (r2 < 0.04) apex_ring.push_back(i);
+    if (Vd(i, 2) > Vd(apex_vertex, 2)) apex_vertex = i;
+  }
+  const double dome_mass = 0.3, abdomen_mass = 3.0;
+  const double nodes_cavity = static_cast<double>(Vc.rows());
+  regions.push_back(O{
+      {"name", "diaphragm"},
+      {"kind", "muscular"},
+      {"mesh", WriteTrunkMesh(a.out, "diaphragm", Vd, Fd2)},
+      {"mass_kg", dome_mass},
+      {"k_elasticity_N_per_m", a.diaphragm_k_elasticity_N_per_m},
+      {"damping_N_s_per_m", (dome_mass + abdomen_mass) / nodes_cavity / a.damping_time_s},
+      {"contraction",
+       O{{"k_N_per_m", a.diaphragm_k_N_per_m},
+         {"rims", O{{"a", rim}, {"b", apex_ring}}},
+         {"min_abs_cos", 0.7},
+         {"max_contraction", a.max_contraction},
+         {"activation", O{{"periodic", O{{"period_s", a.period_s}, {"contraction_s", a.contraction_s},
+                                          {"relaxation_s", a.relaxation_s}, {"start_s", 0.0},
+                                          {"peak", a.activation_peak}}}}}}}});
+  regions.push_back(O{{"name", "abdomen"},
+                      {"kind", "elastic"},
+                      {"mesh", WriteTrunkMesh(a.out, "abdomen", Va, Fa2)},
+                      {"mass_kg", abdomen_mass},
+                      {"k_elasticity_N_per_m", a.abdomen_k_N_per_m},
+                      {"damping_N_s_per_m", (dome_mass + abdomen_mass) / nodes_cavity / a.damping_time_s}});
+  // Rim links: each rim vertex to the nearest rib (by its vertices).
+  for (int v : rim) {
+    double best = 1e300;
+    int best_r = 0;
+    for (size_t r = 0; r < rib_V.size(); ++r) {
+      const double d2 = (rib_V[r].rowwise() - Vd.row(v)).rowwise().squaredNorm().minCoeff();
+      if (d2 < best) {
+        best = d2;
+        best_r = static_cast<int>(r);
+      }
+    }
+    links.push_back(O{{"name", "rim_" + std::to_string(v)}, {"region_a", "diaphragm"}, {"vertex_a", v},
+                      {"region_b", rib_region[best_r]}, {"k_N_per_m", a.rim_link_k_N_per_m}});
+  }
+  // The central tendon hangs from the mediastinum (pericardium): a fixed
+  // rigid box 6 cm above the apex, elastic links from the apex ring to it.
+  // They give the dome its recoil on relaxation (the shape memory alone is
+  // local and hardly resists a flattened dome).
+  {
+    Eigen::MatrixX3d path(2, 3);
+    path << 0, -0.02, dome_h + 0.06, 0, 0.02, dome_h + 0.06;
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    sim::MakeBoxTube(path, 0.04, 0.03, &V, &F);
+    regions.push_back(O{{"name", "mediastinum"}, {"kind", "rigid"},
+                        {"mesh", WriteTrunkMesh(a.out, "mediastinum", V, F)}, {"mass_kg", 0.5},
+                        {"rigid", O{{"motion", "fixed"}}}});
+    for (int v : apex_ring)
+      links.push_back(O{{"name", "tendon_" + std::to_string(v)}, {"region_a", "diaphragm"}, {"vertex_a", v},
+                        {"region_b", "mediastinum"}, {"k_N_per_m", a.tendon_link_k_N_per_m}});
+  }
+  Json constraints = Json::array(
+      {O{{"type", "fixed"}, {"name", "pelvic_floor"},
+         {"elements", O{{"region", "abdomen"}, {"below_z_m", z_pelvis + 0.03}}}}});
+
+  // Layers: the lungs above the dome and inside the ribs, the skin outside
+  // the abdomen and the ribs (open at the neck).
+  const sim::RibCage cage{A, B, zp, drop};
+  const double lung_gap = 0.005, lung_wall = 0.02, lung_inset = 0.5 * rib_w + 0.006;
+  const double lung_height = z_top - dome_h - lung_gap - lung_wall - 0.01;
+  auto lungs = [&](int level, Eigen::MatrixX3d* V, sim::MatrixX3i* F) {
+    sim::MakeLungSurface(level, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset, V, F);
+  };
+  const int lung_level = LevelForMeanEdge(a.mean_edge_m, [&](int level) {
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    lungs(level, &V, &F);
+    return sim::MeanEdgeLength(V, F);
+  });
+  Eigen::MatrixX3d Vl;
+  sim::MatrixX3i Fl;
+  lungs(lung_level, &Vl, &Fl);
+  Json lung_follows = rib_names;
+  lung_follows.push_back("diaphragm");
+  regions.push_back(O{{"name", "lungs"}, {"kind", "layer"}, {"mesh", WriteTrunkMesh(a.out, "lungs", Vl, Fl)},
+                      {"layer", O{{"follows", lung_follows}}}});
+  Eigen::MatrixX3d Vs;
+  sim::MatrixX3i Fs;
+  sim::MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, z_low, cage, 0.5 * rib_w + 0.004, a.mean_edge_m, &Vs, &Fs);
+  Json skin_follows = rib_names;
+  skin_follows.push_back("sternum");
+  skin_follows.push_back("abdomen");
+  regions.push_back(O{{"name", "skin"}, {"kind", "layer"}, {"mesh", WriteTrunkMesh(a.out, "skin", Vs, Fs)},
+                      {"layer", O{{"follows", skin_follows}}}});
+
+  Json compartment = O{{"name", "abdomen_compartment"}, {"regions", Json::array({"diaphragm", "abdomen"})},
+                       {"tolerance_relative", 1e-12}};
+  const int mid = std::min(N - 1, N / 2 - 1 > 0 ? N / 2 - 1 : 0);
+  const Eigen::MatrixX3d& mid_rib = rib_V[2 * mid];
+  const int mid_end = static_cast<int>(mid_rib.rows()) - 4;
+  track.push_back(O{{"name", "apex"}, {"region", "diaphragm"}, {"vertex", apex_vertex}});
+  track.push_back(O{{"name", "abdomen_front"}, {"region", "abdomen"},
+                    {"nearest_to_m", Json::array({0.0, b_d, -0.4 * abd_depth})}});
+  track.push_back(O{{"name", "rib_end"}, {"region", rib_region[2 * mid]}, {"vertex", mid_end}});
+  track.push_back(O{{"name", "lowest_rib_end"}, {"region", rib_region[2 * (N - 1)]},
+                    {"vertex", static_cast<int>(rib_V[2 * (N - 1)].rows()) - 4}});
+  track.push_back(O{{"name", "sternum"}, {"region", "sternum"}, {"vertex", 0}});
+
+  std::ostringstream description;
+  description << "respira phantom trunk: the generic trunk of the source paper's Figure 4 (RAS, metres, z = 0 at "
+                 "the diaphragm rim): fixed rigid spine, "
+              << N << " pairs of free rigid ribs hinged to the spine and tied by elastic links to a free rigid "
+                 "sternum (or the rib above), a muscular diaphragm dome contracting along rim-to-apex fibres "
+                 "(periodic activation: "
+              << a.contraction_s << " s contraction, " << a.relaxation_s << " s relaxation, period " << a.period_s
+              << " s), its rim linked to the nearest ribs, an elastic abdomen closing it (pelvic floor fixed), the "
+                 "incompressible compartment abdomen_compartment = diaphragm + abdomen, and the layers lungs "
+                 "(lungs.volume_m3 is the lung volume) and skin. Posture "
+              << a.posture << ". Tracked: apex (dome apex), abdomen_front, rib_end (anterior end of "
+              << rib_region[2 * mid] << "), lowest_rib_end, sternum.";
+  Json scene = O{
+      {"format", "respira-scene"},
+      {"version", data_io::kSceneFormatVersion},
+      {"description", description.str()},
+      {"simulation", O{{"time_step_s", 1e-3}, {"duration_s", a.duration_s}, {"integrator", "symplectic_euler"},
+                       {"threads", 1},
+                       {"stability_guard", O{{"enabled", true}, {"max_fraction_of_edge", 0.5}}}}},
+      {"environment", O{{"gravity_m_per_s2", gravity}}},
+      {"regions", regions},
+      {"compartments", Json::array({compartment})},
+      {"constraints", constraints},
+      {"joints", joints},
+      {"links", links},
+      {"monitors", O{{"track", track}}},
+  };
+  WritePhantomScene(scene, a.out, a.time_step_s);
+  std::printf("trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; level %d), %d rigid nodes, "
+              "lungs %lld nodes (level %d), skin %lld nodes\n",
+              N, static_cast<long long>(Vc.rows()), static_cast<long long>(Vd.rows()),
+              static_cast<long long>(Va.rows()), cavity_level, rigid_nodes, static_cast<long long>(Vl.rows()),
+              lung_level,
+              static_cast<long long>(Vs.rows()));
+  return 0;
+}
+
+void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
+  auto a = std::make_shared<TrunkArgs>();
+  auto* cmd = phantom.add_subcommand(
+      "trunk",
+      "The generic trunk (the source paper's Figure 4): fixed spine, hinged rigid ribs tied to a sternum, muscular "
+      "diaphragm dome, elastic abdomen (incompressible compartment with the dome), lung and skin layers; one breath");
+  cmd->add_option("--out", a->out, "Output directory (scene.json and the meshes, PLY in metres)")->required();
+  cmd->add_option("--height-m", a->height_m, "Trunk height, pelvic floor to the first rib (m)")->capture_default_str();
+  cmd->add_option("--width-m", a->width_m, "Lateral extent of the lowest ribs (m)")->capture_default_str();
+  cmd->add_option("--depth-m", a->depth_m, "Antero-posterior extent of the lowest ribs (m)")->capture_default_str();
+  cmd->add_option("--ribs", a->ribs, "Number of rib pairs (2..24)")->capture_default_str();
+  cmd->add_option("--mean-edge-m", a->mean_edge_m, "Target mean edge of the meshes (m)")->capture_default_str();
+  cmd->add_option("--posture", a->posture, "supine (gravity -y), upright (gravity -z) or none")->capture_default_str();
+  cmd->add_option("--duration-s", a->duration_s, "Simulated duration (s)")->capture_default_str();
+  cmd->add_option("--period-s", a->period_s, "Breathing period (s)")->capture_default_str();
+  cmd->add_option("--contraction-s", a->contraction_s, "Diaphragm contraction phase (s)")->capture_default_str();
+  cmd->add_option("--relaxation-s", a->relaxation_s, "Diaphragm relaxation phase (s)")->capture_default_str();
+  cmd->add_option("--activation-peak", a->activation_peak, "Peak activation in [0, 1]")->capture_default_str();
+  cmd->add_option("--diaphragm-k-N-per-m", a->diaphragm_k_N_per_m,
+                  "Contraction stiffness per fibre segment at full activation (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--max-contraction", a->max_contraction, "Fibre target shortening in [0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--abdomen-k-N-per-m", a->abdomen_k_N_per_m, "Abdomen shape-memory stiffness per node (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--diaphragm-k-elasticity-N-per-m", a->diaphragm_k_elasticity_N_per_m,
+                  "Diaphragm shape-memory stiffness per node (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--sternum-link-k-N-per-m", a->sternum_link_k_N_per_m,
+                  "Stiffness of each costal link (rib end to sternum or rib above, 4 per rib end) (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--rim-link-k-N-per-m", a->rim_link_k_N_per_m,
+                  "Stiffness of each link from a diaphragm rim vertex to the nearest rib (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--tendon-link-k-N-per-m", a->tendon_link_k_N_per_m,
+                  "Stiffness of each link from the dome's apex ring to the mediastinum (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--damping-time-s", a->damping_time_s, "Viscous time constant m_i / c_i of the medium (s)")
+      ->capture_default_str();
+  cmd->add_option("--time-step-s", a->time_step_s,
+                  "Time step (s); 0: half the critical time step, rounded down to 1, 2 or 5 x 10^k")
+      ->capture_default_str();
+  cmd->callback([a, &run] { run = [a] { return RunTrunkPhantom(*a); }; });
+}
+
 // ---------------------------------------------------------------- registry
 
 using PhantomRegistrar = void (*)(CLI::App& phantom, CommandRunner& run);
 constexpr PhantomRegistrar kPhantoms[] = {
     AddSpherePhantom,
     AddRbcPhantom,
+    AddTrunkPhantom,
 };
 
 }  // namespace
 
 void AddPhantomCommand(CLI::App& app, CommandRunner& run) {
-  auto* cmd = app.add_subcommand("phantom", "Write a synthetic scene (scene.json + meshes) for tests and demos: sphere, rbc");
+  auto* cmd = app.add_subcommand("phantom", "Write a synthetic scene (scene.json + meshes) for tests and demos: sphere, rbc, trunk");
   cmd->require_subcommand(1);
   for (PhantomRegistrar add : kPhantoms) add(*cmd, run);
 }

@@ -1,0 +1,231 @@
+#include "respira/sim/trunk_shapes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include <Eigen/Geometry>
+
+namespace respira::sim {
+
+void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, Eigen::MatrixX3d* V, MatrixX3i* F) {
+  const int P = static_cast<int>(path.rows());
+  V->resize(4 * P, 3);
+  for (int p = 0; p < P; ++p) {
+    const Eigen::Vector3d a = path.row(std::max(p - 1, 0)).transpose();
+    const Eigen::Vector3d b = path.row(std::min(p + 1, P - 1)).transpose();
+    const Eigen::Vector3d t = (b - a).normalized();
+    Eigen::Vector3d ref(0, 0, 1);
+    if (std::abs(t.dot(ref)) > 0.9) ref = Eigen::Vector3d(0, 1, 0);
+    const Eigen::Vector3d n1 = t.cross(ref).normalized();
+    const Eigen::Vector3d n2 = n1.cross(t);
+    const Eigen::Vector3d c = path.row(p).transpose();
+    const double w = 0.5 * width_m, h = 0.5 * height_m;
+    V->row(4 * p + 0) = (c + w * n1 + h * n2).transpose();
+    V->row(4 * p + 1) = (c - w * n1 + h * n2).transpose();
+    V->row(4 * p + 2) = (c - w * n1 - h * n2).transpose();
+    V->row(4 * p + 3) = (c + w * n1 - h * n2).transpose();
+  }
+  F->resize(8 * (P - 1) + 4, 3);
+  int f = 0;
+  for (int p = 0; p + 1 < P; ++p)
+    for (int k = 0; k < 4; ++k) {
+      const int a = 4 * p + k, b = 4 * p + (k + 1) % 4, c = a + 4, d = b + 4;
+      F->row(f++) << a, b, d;
+      F->row(f++) << a, d, c;
+    }
+  const int e = 4 * (P - 1);
+  F->row(f++) << 0, 2, 1;
+  F->row(f++) << 0, 3, 2;
+  F->row(f++) << e + 0, e + 1, e + 2;
+  F->row(f++) << e + 0, e + 2, e + 3;
+  if (MeshVolume(*V, *F) < 0)
+    for (int i = 0; i < F->rows(); ++i) std::swap((*F)(i, 1), (*F)(i, 2));
+}
+
+Eigen::MatrixX3d RibCentreLine(double A_m, double B_m, double z_posterior_m, double drop_m, double gap_rad, int side,
+                               double spacing_m) {
+  const double psi0 = -M_PI / 2 + gap_rad, psi1 = M_PI / 2 - gap_rad;
+  // Arc length by fine sampling, then about spacing_m between points.
+  const int fine = 2000;
+  double length = 0;
+  for (int i = 0; i < fine; ++i) {
+    const double u0 = psi0 + (psi1 - psi0) * i / fine, u1 = psi0 + (psi1 - psi0) * (i + 1) / fine;
+    length += std::hypot(A_m * (std::cos(u1) - std::cos(u0)), B_m * (std::sin(u1) - std::sin(u0)));
+  }
+  const int n = std::max(3, static_cast<int>(std::ceil(length / spacing_m)) + 1);
+  // Equal arc-length spacing by inverting the cumulative length.
+  std::vector<double> cum(fine + 1, 0.0);
+  for (int i = 0; i < fine; ++i) {
+    const double u0 = psi0 + (psi1 - psi0) * i / fine, u1 = psi0 + (psi1 - psi0) * (i + 1) / fine;
+    cum[i + 1] = cum[i] + std::hypot(A_m * (std::cos(u1) - std::cos(u0)), B_m * (std::sin(u1) - std::sin(u0)));
+  }
+  const double s0 = std::sin(psi0), s1 = std::sin(psi1);
+  Eigen::MatrixX3d P(n, 3);
+  int j = 0;
+  for (int k = 0; k < n; ++k) {
+    const double target = length * k / (n - 1);
+    while (j < fine - 1 && cum[j + 1] < target) ++j;
+    const double frac = cum[j + 1] > cum[j] ? std::clamp((target - cum[j]) / (cum[j + 1] - cum[j]), 0.0, 1.0) : 0.0;
+    const double psi = psi0 + (psi1 - psi0) * (j + frac) / fine;
+    P(k, 0) = side * A_m * std::cos(psi);
+    P(k, 1) = B_m * std::sin(psi);
+    P(k, 2) = z_posterior_m - drop_m * (std::sin(psi) - s0) / (s1 - s0);
+  }
+  return P;
+}
+
+void CageSemiAxes(const RibCage& cage, double psi, double z_m, double* A_m, double* B_m) {
+  const int n = static_cast<int>(cage.A_m.size());
+  auto height = [&](int i) { return cage.z_posterior_m[i] - cage.drop_m * (1 + std::sin(psi)) / 2; };
+  if (n == 1 || z_m >= height(0)) {
+    *A_m = cage.A_m[0];
+    *B_m = cage.B_m[0];
+    return;
+  }
+  for (int i = 0; i + 1 < n; ++i) {
+    const double z0 = height(i), z1 = height(i + 1);
+    if (z_m >= z1) {
+      const double t = (z0 - z_m) / (z0 - z1);
+      *A_m = cage.A_m[i] + t * (cage.A_m[i + 1] - cage.A_m[i]);
+      *B_m = cage.B_m[i] + t * (cage.B_m[i + 1] - cage.B_m[i]);
+      return;
+    }
+  }
+  *A_m = cage.A_m[n - 1];
+  *B_m = cage.B_m[n - 1];
+}
+
+void MakeDomeAbdomen(int subdivisions, double a_m, double b_m, double z_rim_m, double dome_height_m,
+                     double abdomen_depth_m, Eigen::MatrixX3d* V, MatrixX3i* F_dome, MatrixX3i* F_abdomen) {
+  MatrixX3i F;
+  MakeIcosphere(subdivisions, 1.0, Eigen::Vector3d::Zero(), V, &F);
+  std::vector<int> dome, abdomen;
+  for (int f = 0; f < F.rows(); ++f) {
+    const double zc = (V->coeff(F(f, 0), 2) + V->coeff(F(f, 1), 2) + V->coeff(F(f, 2), 2)) / 3;
+    (zc >= 0 ? dome : abdomen).push_back(f);
+  }
+  for (int i = 0; i < V->rows(); ++i) {
+    const double z = (*V)(i, 2);
+    (*V)(i, 0) *= a_m;
+    (*V)(i, 1) *= b_m;
+    (*V)(i, 2) = z_rim_m + (z >= 0 ? dome_height_m : abdomen_depth_m) * z;
+  }
+  F_dome->resize(static_cast<int>(dome.size()), 3);
+  F_abdomen->resize(static_cast<int>(abdomen.size()), 3);
+  for (size_t k = 0; k < dome.size(); ++k) F_dome->row(k) = F.row(dome[k]);
+  for (size_t k = 0; k < abdomen.size(); ++k) F_abdomen->row(k) = F.row(abdomen[k]);
+}
+
+void MakeLungSurface(int subdivisions, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
+                     double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
+                     MatrixX3i* F) {
+  MakeIcosphere(subdivisions, 1.0, Eigen::Vector3d::Zero(), V, F);
+  for (int i = 0; i < V->rows(); ++i) {
+    const double x = (*V)(i, 0), y = (*V)(i, 1), z = (*V)(i, 2);
+    const double base = z_rim_m + gap_m + dome_height_m * std::sqrt(std::max(0.0, 1 - x * x - y * y));
+    if (z < 0) {
+      (*V).row(i) << a_m * x, b_m * y, base + wall_m * (1 + z);
+    } else {
+      const double zz = base + wall_m + lung_height_m * std::sqrt(z);
+      double A, B;
+      CageSemiAxes(cage, std::atan2(y, std::abs(x)), zz, &A, &B);
+      (*V).row(i) << std::min(a_m, A - inset_m) * x, std::min(b_m, B - inset_m) * y, zz;
+    }
+  }
+}
+
+void MakeSkinSurface(double a_m, double b_m, double z_rim_m, double abdomen_depth_m, double z_top_m, double blend_m,
+                     const RibCage& cage, double offset_m, double edge_m, Eigen::MatrixX3d* V, MatrixX3i* F) {
+  const double ao = a_m + offset_m, bo = b_m + offset_m, d = abdomen_depth_m + offset_m;
+  const double perimeter = M_PI * (3 * (ao + bo) - std::sqrt((3 * ao + bo) * (ao + 3 * bo)));  // Ramanujan
+  const int n = std::max(8, 4 * static_cast<int>(std::ceil(perimeter / edge_m / 4)));
+  const double quarter = M_PI / 2 * std::max(ao, d);  // rough arc length from the pole to the equator
+  const int rows_abdomen = std::max(2, static_cast<int>(std::ceil(quarter / edge_m)));
+  const int rows_cage = std::max(1, static_cast<int>(std::ceil((z_top_m - z_rim_m) / edge_m)));
+  std::vector<Eigen::Vector3d> pts;
+  pts.push_back(Eigen::Vector3d(0, 0, z_rim_m - d));
+  auto ring = [&](auto point) {
+    for (int j = 0; j < n; ++j) pts.push_back(point(2 * M_PI * j / n));
+  };
+  for (int k = 1; k <= rows_abdomen; ++k) {
+    const double t = M_PI - (M_PI / 2) * k / rows_abdomen;
+    ring([&](double phi) {
+      return Eigen::Vector3d(ao * std::sin(t) * std::cos(phi), bo * std::sin(t) * std::sin(phi),
+                             z_rim_m + d * std::cos(t));
+    });
+  }
+  for (int k = 1; k <= rows_cage; ++k) {
+    const double z = z_rim_m + (z_top_m - z_rim_m) * k / rows_cage;
+    const double w = blend_m > 0 ? std::clamp((z - z_rim_m) / blend_m, 0.0, 1.0) : 1.0;
+    ring([&](double phi) {
+      double A, B;
+      CageSemiAxes(cage, std::atan2(std::sin(phi), std::abs(std::cos(phi))), z, &A, &B);
+      A = (1 - w) * a_m + w * A;
+      B = (1 - w) * b_m + w * B;
+      return Eigen::Vector3d((A + offset_m) * std::cos(phi), (B + offset_m) * std::sin(phi), z);
+    });
+  }
+  V->resize(static_cast<int>(pts.size()), 3);
+  for (size_t k = 0; k < pts.size(); ++k) V->row(k) = pts[k].transpose();
+  const int rings = rows_abdomen + rows_cage;
+  F->resize(n + 2 * n * (rings - 1), 3);
+  int f = 0;
+  for (int j = 0; j < n; ++j) F->row(f++) << 0, 1 + (j + 1) % n, 1 + j;
+  for (int k = 0; k + 1 < rings; ++k)
+    for (int j = 0; j < n; ++j) {
+      const int a = 1 + k * n + j, b = 1 + k * n + (j + 1) % n, c = b + n, e = a + n;
+      F->row(f++) << a, b, c;
+      F->row(f++) << a, c, e;
+    }
+}
+
+void ExtractSubmesh(const Eigen::MatrixX3d& V, const MatrixX3i& F_sub, Eigen::MatrixX3d* V_out, MatrixX3i* F_out,
+                    std::vector<int>* original) {
+  std::vector<int> map(V.rows(), -1);
+  std::vector<char> used(V.rows(), 0);
+  for (int f = 0; f < F_sub.rows(); ++f)
+    for (int c = 0; c < 3; ++c) used[F_sub(f, c)] = 1;
+  original->clear();
+  for (int i = 0; i < V.rows(); ++i)
+    if (used[i]) {
+      map[i] = static_cast<int>(original->size());
+      original->push_back(i);
+    }
+  V_out->resize(static_cast<int>(original->size()), 3);
+  for (size_t k = 0; k < original->size(); ++k) V_out->row(k) = V.row((*original)[k]);
+  F_out->resize(F_sub.rows(), 3);
+  for (int f = 0; f < F_sub.rows(); ++f)
+    for (int c = 0; c < 3; ++c) (*F_out)(f, c) = map[F_sub(f, c)];
+}
+
+std::vector<int> BoundaryVertices(const MatrixX3i& F, int num_vertices) {
+  std::map<std::pair<int, int>, int> count;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = F(f, c), b = F(f, (c + 1) % 3);
+      ++count[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<char> on(num_vertices, 0);
+  for (const auto& [e, n] : count)
+    if (n == 1) on[e.first] = on[e.second] = 1;
+  std::vector<int> out;
+  for (int i = 0; i < num_vertices; ++i)
+    if (on[i]) out.push_back(i);
+  return out;
+}
+
+double MeanEdgeLength(const Eigen::MatrixX3d& V, const MatrixX3i& F) {
+  std::map<std::pair<int, int>, char> edges;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = F(f, c), b = F(f, (c + 1) % 3);
+      edges[{std::min(a, b), std::max(a, b)}] = 1;
+    }
+  double sum = 0;
+  for (const auto& [e, unused] : edges) sum += (V.row(e.first) - V.row(e.second)).norm();
+  return edges.empty() ? 0.0 : sum / static_cast<double>(edges.size());
+}
+
+}  // namespace respira::sim

@@ -1,0 +1,132 @@
+// The trunk's geometry generators (sim/trunk_shapes.h): closed, oriented
+// surfaces where promised, the documented positions, and determinism.
+#include "respira/sim/trunk_shapes.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+namespace {
+
+using respira::sim::MatrixX3i;
+
+TEST(TrunkShapes, BoxTubeIsClosedOrientedWithTheBoxVolume) {
+  Eigen::MatrixX3d path(3, 3);
+  path << 0, 0, 0, 0.05, 0, 0, 0.1, 0, 0;  // straight, 0.1 m long
+  Eigen::MatrixX3d V;
+  MatrixX3i F;
+  respira::sim::MakeBoxTube(path, 0.02, 0.01, &V, &F);
+  EXPECT_EQ(V.rows(), 12);
+  EXPECT_EQ(F.rows(), 8 * 2 + 4);
+  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+  EXPECT_EQ(topo.boundary_edges, 0);
+  EXPECT_EQ(topo.non_manifold_edges, 0);
+  EXPECT_TRUE(topo.oriented);
+  EXPECT_NEAR(respira::sim::MeshVolume(V, F), 0.1 * 0.02 * 0.01, 1e-15);  // positive: outward
+}
+
+TEST(TrunkShapes, RibCentreLineRunsFromSpineToSternumSlopingDown) {
+  const double A = 0.15, B = 0.1, z0 = 0.2, drop = 0.06, gap = std::asin(0.03 / A);
+  const Eigen::MatrixX3d P = respira::sim::RibCentreLine(A, B, z0, drop, gap, -1, 0.01);
+  ASSERT_GE(P.rows(), 3);
+  EXPECT_NEAR(P(0, 0), -0.03, 1e-12);  // posterior end, left side, next to the spine
+  EXPECT_NEAR(P(0, 1), -B * std::cos(gap), 1e-12);
+  EXPECT_NEAR(P(0, 2), z0, 1e-12);
+  const int n = static_cast<int>(P.rows()) - 1;
+  EXPECT_NEAR(P(n, 0), -0.03, 1e-9);  // anterior end
+  EXPECT_NEAR(P(n, 1), B * std::cos(gap), 1e-9);
+  EXPECT_NEAR(P(n, 2), z0 - drop, 1e-9);
+  for (int k = 0; k < n; ++k) {
+    const double seg = (P.row(k + 1) - P.row(k)).norm();
+    EXPECT_LT(seg, 0.0105);
+    EXPECT_GT(seg, 0.0085);
+    EXPECT_LE(P(k + 1, 2), P(k, 2) + 1e-15);
+  }
+}
+
+TEST(TrunkShapes, DomeAndAbdomenCloseOneSurfaceSharingTheRim) {
+  Eigen::MatrixX3d V;
+  MatrixX3i Fd, Fa;
+  respira::sim::MakeDomeAbdomen(3, 0.14, 0.09, 0.0, 0.07, 0.27, &V, &Fd, &Fa);
+  MatrixX3i F(Fd.rows() + Fa.rows(), 3);
+  F << Fd, Fa;
+  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+  EXPECT_EQ(topo.boundary_edges, 0);
+  EXPECT_EQ(topo.non_manifold_edges, 0);
+  EXPECT_TRUE(topo.oriented);
+  // Volume of the two half ellipsoids: 2/3 pi a b (h + d).
+  EXPECT_NEAR(respira::sim::MeshVolume(V, F) / (2.0 / 3 * M_PI * 0.14 * 0.09 * (0.07 + 0.27)), 1.0, 0.02);
+  EXPECT_NEAR(V.col(2).maxCoeff(), 0.07, 1e-12);
+  EXPECT_NEAR(V.col(2).minCoeff(), -0.27, 1e-12);
+  // The dome's rim is its boundary, and the abdomen has the same boundary.
+  Eigen::MatrixX3d Vd, Va;
+  MatrixX3i Fd2, Fa2;
+  std::vector<int> od, oa;
+  respira::sim::ExtractSubmesh(V, Fd, &Vd, &Fd2, &od);
+  respira::sim::ExtractSubmesh(V, Fa, &Va, &Fa2, &oa);
+  std::vector<int> rim_d, rim_a;
+  for (int v : respira::sim::BoundaryVertices(Fd2, static_cast<int>(Vd.rows()))) rim_d.push_back(od[v]);
+  for (int v : respira::sim::BoundaryVertices(Fa2, static_cast<int>(Va.rows()))) rim_a.push_back(oa[v]);
+  EXPECT_FALSE(rim_d.empty());
+  EXPECT_EQ(rim_d, rim_a);
+  EXPECT_EQ(Vd.rows() + Va.rows() - static_cast<int>(rim_d.size()), V.rows());
+}
+
+TEST(TrunkShapes, CageSemiAxesInterpolatesBetweenRibs) {
+  respira::sim::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.2, 0.1}, 0.06};
+  double A, B;
+  respira::sim::CageSemiAxes(cage, -M_PI / 2, 0.15, &A, &B);  // posterior, halfway
+  EXPECT_NEAR(A, 0.12, 1e-12);
+  EXPECT_NEAR(B, 0.09, 1e-12);
+  respira::sim::CageSemiAxes(cage, M_PI / 2, 0.15 - 0.06, &A, &B);  // anterior: 0.06 lower
+  EXPECT_NEAR(A, 0.12, 1e-12);
+  respira::sim::CageSemiAxes(cage, 0.0, 1.0, &A, &B);  // above the top rib
+  EXPECT_EQ(A, 0.10);
+  respira::sim::CageSemiAxes(cage, 0.0, -1.0, &A, &B);  // below the lowest
+  EXPECT_EQ(B, 0.11);
+}
+
+TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
+  respira::sim::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
+  Eigen::MatrixX3d V;
+  MatrixX3i F;
+  respira::sim::MakeLungSurface(3, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
+  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+  EXPECT_EQ(topo.boundary_edges, 0);
+  EXPECT_TRUE(topo.oriented);
+  EXPECT_GT(respira::sim::MeshVolume(V, F), 0.0);
+  for (int i = 0; i < V.rows(); ++i) {  // above the dome raised by the gap
+    const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
+    EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
+  }
+  Eigen::MatrixX3d Vs;
+  MatrixX3i Fs;
+  respira::sim::MakeSkinSurface(0.12, 0.08, 0.0, 0.27, 0.3, 0.03, cage, 0.01, 0.02, &Vs, &Fs);
+  const auto st = respira::sim::AnalyzeSurface(Fs, static_cast<int>(Vs.rows()));
+  EXPECT_EQ(st.non_manifold_edges, 0);
+  EXPECT_TRUE(st.oriented);
+  EXPECT_GT(st.boundary_edges, 0);
+  for (int v : respira::sim::BoundaryVertices(Fs, static_cast<int>(Vs.rows()))) EXPECT_NEAR(Vs(v, 2), 0.3, 1e-12);
+  EXPECT_NEAR(Vs.col(2).minCoeff(), -0.28, 1e-12);
+  // Outward: the bottom pole's fan faces point down.
+  const Eigen::Vector3d a = Vs.row(Fs(0, 0)), b = Vs.row(Fs(0, 1)), c = Vs.row(Fs(0, 2));
+  EXPECT_LT(((b - a).cross(c - a)).z(), 0.0);
+}
+
+TEST(TrunkShapes, MeanEdgeAndDeterminism) {
+  Eigen::MatrixX3d V1, V2;
+  MatrixX3i Fd1, Fa1, Fd2, Fa2;
+  respira::sim::MakeDomeAbdomen(2, 0.14, 0.09, 0.0, 0.07, 0.27, &V1, &Fd1, &Fa1);
+  respira::sim::MakeDomeAbdomen(2, 0.14, 0.09, 0.0, 0.07, 0.27, &V2, &Fd2, &Fa2);
+  EXPECT_EQ(V1, V2);
+  EXPECT_EQ(Fd1, Fd2);
+  Eigen::MatrixX3d V(3, 3);
+  V << 0, 0, 0, 3, 0, 0, 0, 4, 0;
+  MatrixX3i F(1, 3);
+  F << 0, 1, 2;
+  EXPECT_NEAR(respira::sim::MeanEdgeLength(V, F), 4.0, 1e-12);  // (3 + 4 + 5) / 3
+}
+
+}  // namespace
