@@ -386,9 +386,9 @@ struct TrunkArgs {
   double max_contraction = 0.3;
   double abdomen_k_N_per_m = 5.0;       // abdomen shape memory per node
   double diaphragm_k_elasticity_N_per_m = 5.0;
-  double sternum_link_k_N_per_m = 200.0;
+  double sternum_link_k_N_per_m = 2000.0;
   double rim_link_k_N_per_m = 5.0;
-  double tendon_link_k_N_per_m = 10.0;
+  double tendon_link_k_N_per_m = 0.1;
   double damping_time_s = 0.2;
   double time_step_s = 1e-3;  // 0: half the critical time step (rounded)
 };
