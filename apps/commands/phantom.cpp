@@ -390,7 +390,7 @@ struct TrunkArgs {
   double rim_link_k_N_per_m = 5.0;
   double tendon_link_k_N_per_m = 0.1;
   double damping_time_s = 0.2;
-  double time_step_s = 1e-3;  // 0: half the critical time step (rounded)
+  double time_step_s = 0.0;  // 0: automatic, see RunTrunkPhantom
 };
 
 std::string RibName(int side, int i) {
@@ -692,7 +692,24 @@ int RunTrunkPhantom(const TrunkArgs& a) {
       {"links", links},
       {"monitors", O{{"track", track}}},
   };
-  WritePhantomScene(scene, a.out, a.time_step_s);
+  // Time step: 1 ms unless the diaphragm's fibres need less. The critical
+  // step estimated at rest does not see the contraction LAFs (a(0) = 0): a
+  // dome node of mass m between two fibre segments of stiffness k at full
+  // activation oscillates at w = sqrt(2 k / m), and runs were found stable up
+  // to dt ~ 0.4 * 2 / w (measured: 20 mm mesh stable at 1 ms with 2 / w =
+  // 2.7 ms; 10 mm mesh unstable at 1 ms with 2 / w = 1.4 ms).
+  double time_step_s = a.time_step_s;
+  if (!(time_step_s > 0)) {
+    const double m_node = dome_mass / static_cast<double>(Vd.rows());
+    const double w = std::sqrt(2 * a.diaphragm_k_N_per_m * a.activation_peak / m_node);
+    // StableTimeStep is half the critical step at rest; that estimate is
+    // conservative here (it lumps the stiff costal links onto the light rib
+    // nodes, which move as rigid bodies), so the full critical step is used.
+    double limit = std::min(1e-3, 2 * StableTimeStep(scene, a.out));
+    if (w > 0) limit = std::min(limit, 0.4 * 2 / w);
+    time_step_s = NiceFloor(limit);
+  }
+  WritePhantomScene(scene, a.out, time_step_s);
   std::printf("trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; level %d), %d rigid nodes, "
               "lungs %lld nodes (level %d), skin %lld nodes\n",
               N, static_cast<long long>(Vc.rows()), static_cast<long long>(Vd.rows()),
@@ -742,7 +759,7 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--damping-time-s", a->damping_time_s, "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
   cmd->add_option("--time-step-s", a->time_step_s,
-                  "Time step (s); 0: half the critical time step, rounded down to 1, 2 or 5 x 10^k")
+                  "Time step (s); default (0): 1 ms, or less where the diaphragm fibres or the critical time step need it")
       ->capture_default_str();
   cmd->callback([a, &run] { run = [a] { return RunTrunkPhantom(*a); }; });
 }
