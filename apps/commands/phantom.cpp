@@ -420,26 +420,41 @@ int LevelForMeanEdge(double target_m, Make make) {
 }
 
 // The generic trunk (the source paper's Figure 4), RAS, metres; z = 0 is the
-// diaphragm rim. Parts:
+// diaphragm rim. Geometry in sim/trunk_shapes.h. Parts:
 //  - spine: fixed rigid box along z, posterior;
 //  - ribs: N pairs of free rigid box tubes along half ellipses from the spine
-//    to the front, sloping down anteriorly by 6 cm, each hinged to the spine
-//    at its posterior end about the horizontal tangent of its neck (pump
-//    handle: elevation swings the anterior end up and forward); the anterior
-//    ends of the first min(7, N) pairs are tied by elastic links (the four
-//    end-cap vertices) to a free rigid sternum, the others to the rib above
-//    (the costal margin): the paper's "elastic joints along the sternum";
+//    to the front, sloping down anteriorly by 0.1 height, each hinged to the
+//    spine at its posterior end about the horizontal tangent of its neck
+//    (pump handle: elevation swings the anterior end up and forward); the
+//    anterior ends of the first min(7, N) pairs are tied by elastic links
+//    (the four end-cap vertices) to a free rigid sternum, the others to the
+//    rib above (the costal margin): the paper's "elastic joints along the
+//    sternum", which set the cage's stiffness;
 //  - diaphragm: a muscular dome (apex 0.12 height above the rim), its rim
 //    vertices tied by elastic links to the nearest rib, contracting along
 //    rim-to-apex fibres (rims: the dome's boundary and the ring within 0.2 of
-//    the apex in normalised radius) with a periodic activation;
+//    the apex in normalised radius) with a periodic activation; the apex
+//    ring hangs by soft links from a fixed "mediastinum" box (the central
+//    tendon's attachment to the pericardium), which gives the dome its
+//    recoil: the ring-based shape memory alone hardly resists a flattened
+//    dome (without these links the apex stayed down after relaxation);
 //  - abdomen: elastic, closing the dome from below (shared rim vertices),
 //    its pelvic floor (lowest 3 cm) fixed; compartment
 //    "abdomen_compartment" = diaphragm + abdomen, incompressible;
-//  - layers: "lungs" (a lens above the dome inside the ribs, following the
-//    ribs and the diaphragm, each node at its rest distance) and "skin"
-//    (an ellipsoid around the trunk following the ribs, the sternum and the
-//    abdomen).
+//  - layers: "lungs" (a closed surface above the dome inside the ribs,
+//    following the ribs and the diaphragm, each node at its rest distance;
+//    lungs.volume_m3 is the lung volume) and "skin" (open at the neck,
+//    following the ribs, the sternum and the abdomen). A few layer nodes far
+//    from any followed surface (the lung apex, the skin over the sternum's
+//    top) fall back to the closest point when bound and are not placed
+//    exactly at their mesh position.
+// Default parameters were tuned on the 20 mm mesh (--mean-edge-m 0.02: 2562
+// cavity nodes, 8269 nodes in all, 1 ms step). Measured over one 4 s breath
+// (2026-12-13): apex down 15.3 mm (lowest at 1.8 s) and back to within
+// 0.3 mm; anterior abdominal wall out by 18.9 mm (still out at the end);
+// anterior end of the lowest rib up by 6.0 mm, of the middle rib by 1.5 mm;
+// lung volume up by 0.66 L (peak at 2.0 s, 0.49 L above rest at 4 s);
+// compartment volume constant to 3e-15 relative.
 int RunTrunkPhantom(const TrunkArgs& a) {
   if (!(a.height_m > 0) || !(a.width_m > 0) || !(a.depth_m > 0) || !(a.mean_edge_m > 0) || !(a.duration_s >= 0) ||
       !(a.time_step_s >= 0) || !(a.damping_time_s > 0) || !std::isfinite(a.height_m) || !std::isfinite(a.width_m) ||
@@ -692,23 +707,17 @@ int RunTrunkPhantom(const TrunkArgs& a) {
       {"links", links},
       {"monitors", O{{"track", track}}},
   };
-  // Time step: 1 ms unless the diaphragm's fibres need less. The critical
-  // step estimated at rest does not see the contraction LAFs (a(0) = 0): a
-  // dome node of mass m between two fibre segments of stiffness k at full
-  // activation oscillates at w = sqrt(2 k / m), and runs were found stable up
-  // to dt ~ 0.4 * 2 / w (measured: 20 mm mesh stable at 1 ms with 2 / w =
-  // 2.7 ms; 10 mm mesh unstable at 1 ms with 2 / w = 1.4 ms).
+  // Time step: 1 ms up to the 20 mm mesh (cavity icosphere level 4), a
+  // quarter of it per finer level (measured, with the default stiffnesses:
+  // level 4 stable at 1 ms; level 5, the default 10 mm mesh, unstable near
+  // the diaphragm's rim at 0.5 ms and stable at 0.25 ms; the critical step
+  // estimated at rest does not see the contraction LAFs, a(0) = 0, nor the
+  // rim links), and never more than the critical step at rest (twice
+  // StableTimeStep, which lumps the stiff costal links onto the light rib
+  // nodes although they move as rigid bodies).
   double time_step_s = a.time_step_s;
-  if (!(time_step_s > 0)) {
-    const double m_node = dome_mass / static_cast<double>(Vd.rows());
-    const double w = std::sqrt(2 * a.diaphragm_k_N_per_m * a.activation_peak / m_node);
-    // StableTimeStep is half the critical step at rest; that estimate is
-    // conservative here (it lumps the stiff costal links onto the light rib
-    // nodes, which move as rigid bodies), so the full critical step is used.
-    double limit = std::min(1e-3, 2 * StableTimeStep(scene, a.out));
-    if (w > 0) limit = std::min(limit, 0.4 * 2 / w);
-    time_step_s = NiceFloor(limit);
-  }
+  if (!(time_step_s > 0))
+    time_step_s = std::min(1e-3, 2 * StableTimeStep(scene, a.out)) / std::pow(4.0, std::max(0, cavity_level - 4));
   WritePhantomScene(scene, a.out, time_step_s);
   std::printf("trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; level %d), %d rigid nodes, "
               "lungs %lld nodes (level %d), skin %lld nodes\n",
