@@ -388,7 +388,7 @@ struct TrunkArgs {
   double diaphragm_k_elasticity_N_per_m = 5.0;
   double sternum_link_k_N_per_m = 2000.0;
   double rim_link_k_N_per_m = 5.0;
-  double tendon_link_k_N_per_m = 0.1;
+  double tendon_k_N_per_m = 2.3;  // all central tendon links together (0.1 N/m each at the 20 mm mesh)
   double damping_time_s = 0.2;
   double time_step_s = 0.0;  // 0: automatic, see RunTrunkPhantom
 };
@@ -629,9 +629,11 @@ int RunTrunkPhantom(const TrunkArgs& a) {
     regions.push_back(O{{"name", "mediastinum"}, {"kind", "rigid"},
                         {"mesh", WriteTrunkMesh(a.out, "mediastinum", V, F)}, {"mass_kg", 0.5},
                         {"rigid", O{{"motion", "fixed"}}}});
+    if (apex_ring.empty()) throw data_io::IoError("--mean-edge-m", "", "the mesh is too coarse for the dome's apex ring");
     for (int v : apex_ring)
       links.push_back(O{{"name", "tendon_" + std::to_string(v)}, {"region_a", "diaphragm"}, {"vertex_a", v},
-                        {"region_b", "mediastinum"}, {"k_N_per_m", a.tendon_link_k_N_per_m}});
+                        {"region_b", "mediastinum"},
+                        {"k_N_per_m", a.tendon_k_N_per_m / static_cast<double>(apex_ring.size())}});
   }
   Json constraints = Json::array(
       {O{{"type", "fixed"}, {"name", "pelvic_floor"},
@@ -762,8 +764,8 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--rim-link-k-N-per-m", a->rim_link_k_N_per_m,
                   "Stiffness of each link from a diaphragm rim vertex to the nearest rib (N/m)")
       ->capture_default_str();
-  cmd->add_option("--tendon-link-k-N-per-m", a->tendon_link_k_N_per_m,
-                  "Stiffness of each link from the dome's apex ring to the mediastinum (N/m)")
+  cmd->add_option("--tendon-k-N-per-m", a->tendon_k_N_per_m,
+                  "Total stiffness of the links from the dome's apex ring to the mediastinum, shared equally (N/m)")
       ->capture_default_str();
   cmd->add_option("--damping-time-s", a->damping_time_s, "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
