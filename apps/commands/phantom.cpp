@@ -454,7 +454,12 @@ int LevelForMeanEdge(double target_m, Make make) {
 // 0.3 mm; anterior abdominal wall out by 18.9 mm (still out at the end);
 // anterior end of the lowest rib up by 6.0 mm, of the middle rib by 1.5 mm;
 // lung volume up by 0.66 L (peak at 2.0 s, 0.49 L above rest at 4 s);
-// compartment volume constant to 3e-15 relative.
+// compartment volume constant to 3e-15 relative; 19 s wall (0.21 x real
+// time). Default 10 mm mesh (10242 cavity nodes, 29573 in all, 0.25 ms
+// step): apex down 12.0 mm (at 1.8 s) but 2.1 mm above rest at 4 s;
+// abdominal wall out 13.4 mm; lowest rib end up 6.4 mm, middle 1.8 mm; lung
+// volume up 0.69 L (0.58 L above rest at 4 s); 142 s wall (0.028 x real
+// time). The cycle does not close fully: the abdomen and the lungs lag.
 int RunTrunkPhantom(const TrunkArgs& a) {
   if (!(a.height_m > 0) || !(a.width_m > 0) || !(a.depth_m > 0) || !(a.mean_edge_m > 0) || !(a.duration_s >= 0) ||
       !(a.time_step_s >= 0) || !(a.damping_time_s > 0) || !std::isfinite(a.height_m) || !std::isfinite(a.width_m) ||
