@@ -3,6 +3,8 @@
 // constant volume, and each plateau has settled.
 #include <gtest/gtest.h>
 
+#include "apps/cli_test_util.h"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,43 +28,9 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-int RunRespira(const std::string& args, std::string* output) {
-  const std::string cmd = std::string("'") + RESPIRA_CLI + "' " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) output->append(buf, n);
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-// All columns of a monitors.csv by header name.
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<double>> rows;
-  size_t Col(const std::string& name) const {
-    const size_t c = std::find(header.begin(), header.end(), name) - header.begin();
-    if (c == header.size()) ADD_FAILURE() << "no column " << name;
-    return c;
-  }
-};
-
-Csv ReadCsv(const std::string& path) {
-  Csv csv;
-  std::ifstream in(path);
-  std::string line, cell;
-  std::getline(in, line);
-  std::stringstream h(line);
-  while (std::getline(h, cell, ',')) csv.header.push_back(cell);
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::vector<double> row;
-    while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
-    csv.rows.push_back(row);
-  }
-  return csv;
-}
+using respira::testing::Csv;
+using respira::testing::ReadCsv;
+using respira::testing::RunRespira;
 
 class RbcPhantomCli : public ::testing::Test {
  protected:
