@@ -7,6 +7,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "respira/sim/contact.h"
 #include "respira/sim/layer.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
@@ -440,13 +441,11 @@ Model<double> ModelBuilder::Build() const {
     double best = std::numeric_limits<double>::infinity();
     const Triangles& T = m.regions[rb].triangles;
     for (Eigen::Index f = 0; f < T.rows(); ++f) {
-      Eigen::Vector3d bary;
-      const Eigen::Vector3d q = ClosestPointOnTriangle(p, m.x.col(T(f, 0)), m.x.col(T(f, 1)), m.x.col(T(f, 2)), &bary);
-      const double d = (q - p).norm();
-      if (d < best) {
-        best = d;
+      const ClosestFeature cf = ClosestPointOnTriangle(p, m.x.col(T(f, 0)), m.x.col(T(f, 1)), m.x.col(T(f, 2)));
+      if (cf.distance_m < best) {
+        best = cf.distance_m;
         l.corners = {T(f, 0), T(f, 1), T(f, 2)};
-        l.barycentric = bary;
+        l.barycentric = cf.barycentric;
       }
     }
     if (!std::isfinite(best)) throw ModelError(what + ": region '" + pl.b + "' has no triangles");

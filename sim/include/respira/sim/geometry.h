@@ -38,12 +38,6 @@ struct SurfaceTopology {
 };
 SurfaceTopology AnalyzeSurface(const MatrixX3i& F, int num_vertices);
 
-// Closest point to p on triangle (a, b, c) (Ericson, Real-Time Collision
-// Detection, 5.1.5); its barycentric coordinates go to *bary.
-Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                                       Eigen::Vector3d* bary);
-
 // Best rigid alignment (Kabsch, no scaling) of P onto Q (both #V by 3):
 // returns the RMS and maximum residual after alignment in metres.
 void RigidAlignmentError(const Eigen::MatrixX3d& P, const Eigen::MatrixX3d& Q, double* rms_m,
