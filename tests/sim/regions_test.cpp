@@ -53,12 +53,11 @@ TEST(LayerRegion, FollowsDeformingRegionAtItsOffset) {
 }
 
 TEST(ContactRegion, FallingBallStaysOutOfTheFloor) {
-  Eigen::MatrixX3d Vb, Vf(8, 3);
-  MatrixX3i Fb, Ff(12, 3);
+  Eigen::MatrixX3d Vb, Vf;
+  MatrixX3i Fb, Ff;
   MakeIcosphere(2, 0.02, Eigen::Vector3d(0, 0, 0.03), &Vb, &Fb);
-  // A fixed slab below z = 0.
-  for (int i = 0; i < 8; ++i) Vf.row(i) << (i & 1 ? 0.1 : -0.1), (i & 2 ? 0.1 : -0.1), (i & 4 ? 0.0 : -0.02);
-  Ff << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
+  // A fixed slab below z = 0: 0.2 x 0.2 x 0.02 m.
+  testing::Box({0.2, 0.2, 0.02}, {0.0, 0.0, -0.01}, &Vf, &Ff);
   ModelBuilder b;
   RegionParameters floor;
   floor.kind = RegionKind::kRigid;

@@ -92,6 +92,17 @@ inline Eigen::Matrix3d RandomRotation(std::mt19937* rng) {
   return q.normalized().toRotationMatrix();
 }
 
+// Closed box of edge lengths l centred at c: 8 vertices, 12 outward triangles.
+inline void Box(const Eigen::Vector3d& l, const Eigen::Vector3d& c, Eigen::MatrixX3d* V, MatrixX3i* F) {
+  V->resize(8, 3);
+  for (int i = 0; i < 8; ++i)
+    V->row(i) = (c + Eigen::Vector3d((i & 1 ? 0.5 : -0.5) * l.x(), (i & 2 ? 0.5 : -0.5) * l.y(),
+                                     (i & 4 ? 0.5 : -0.5) * l.z()))
+                    .transpose();
+  F->resize(12, 3);
+  *F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
+}
+
 // Open surface: the faces of (V, F) whose vertices all satisfy keep(v).
 template <typename Keep>
 void CutMesh(const Eigen::MatrixX3d& V, const MatrixX3i& F, Keep keep, Eigen::MatrixX3d* Vo, MatrixX3i* Fo) {
