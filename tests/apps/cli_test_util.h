@@ -2,10 +2,12 @@
 // Helpers shared by the command-line tests: run the built respira program and
 // read the monitors.csv it writes.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -64,5 +66,22 @@ inline Csv ReadCsv(const std::string& path) {
   }
   return csv;
 }
+
+// A fixture owning a fresh temporary directory (dir_), removed afterwards.
+// prefix names it, e.g. "respira_trunk_" + the process id.
+class CliTempDir : public ::testing::Test {
+ protected:
+  explicit CliTempDir(const std::string& prefix) : prefix_(prefix) {}
+  void SetUp() override {
+    dir_ = (std::filesystem::temp_directory_path() / (prefix_ + std::to_string(::getpid()))).string();
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  std::string prefix_;
+  std::string dir_;
+};
 
 }  // namespace respira::testing

@@ -19,10 +19,6 @@
 
 #include <nlohmann/json.hpp>
 
-#ifndef RESPIRA_CLI
-#error "the CLI tests need RESPIRA_CLI (the path of the respira program)"
-#endif
-
 namespace {
 
 namespace fs = std::filesystem;
@@ -32,17 +28,9 @@ using respira::testing::Csv;
 using respira::testing::ReadCsv;
 using respira::testing::RunRespira;
 
-class RbcPhantomCli : public ::testing::Test {
+class RbcPhantomCli : public respira::testing::CliTempDir {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() / ("respira_rbc_" + std::to_string(::getpid()))).string();
-    fs::remove_all(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string dir_;
+  RbcPhantomCli() : CliTempDir("respira_rbc_") {}
 };
 
 TEST_F(RbcPhantomCli, StaircaseStretchesAxiallyNarrowsTransverselyAtConstantVolume) {

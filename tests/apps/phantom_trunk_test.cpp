@@ -21,10 +21,6 @@
 
 #include <nlohmann/json.hpp>
 
-#ifndef RESPIRA_CLI
-#error "the CLI tests need RESPIRA_CLI (the path of the respira program)"
-#endif
-
 namespace {
 
 namespace fs = std::filesystem;
@@ -34,17 +30,9 @@ using respira::testing::Csv;
 using respira::testing::ReadCsv;
 using respira::testing::RunRespira;
 
-class TrunkPhantomCli : public ::testing::Test {
+class TrunkPhantomCli : public respira::testing::CliTempDir {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() / ("respira_trunk_" + std::to_string(::getpid()))).string();
-    fs::remove_all(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string dir_;
+  TrunkPhantomCli() : CliTempDir("respira_trunk_") {}
 };
 
 TEST_F(TrunkPhantomCli, WritesTheDocumentedParts) {
