@@ -13,7 +13,7 @@ namespace respira::apps {
 using CommandRunner = std::function<int()>;
 
 void AddSimulateCommand(CLI::App& app, CommandRunner& run);   // simulate.cpp
-void AddPhantomCommand(CLI::App& app, CommandRunner& run);    // phantom.cpp
+void AddPhantomCommand(CLI::App& app, CommandRunner& run);    // phantom/phantom.cpp
 void AddInfoCommand(CLI::App& app, CommandRunner& run);       // info.cpp
 void AddImportMriCommand(CLI::App& app, CommandRunner& run);  // import_mri.cpp
 

@@ -1,11 +1,4 @@
-// respira phantom <model> --out DIR: writes a ready-to-run scene
-// (DIR/scene.json and its meshes) for tests, benchmarks and demos.
-//
-// Adding a phantom = one function `void AddXxxPhantom(CLI::App& phantom,
-// CommandRunner& run)` that adds its sub-command and options, plus one line in
-// kPhantoms below. The helpers in this file (WritePhantomScene,
-// StableTimeStep) validate the scene by loading it back and choose a time
-// step from the simulator's critical time step estimate.
+// respira phantom trunk: see the comment above Run*Phantom.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -14,360 +7,19 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "commands/commands.h"
+#include "commands/phantom/phantom.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/scene.h"
 #include "respira/sim/geometry.h"
-#include "respira/sim/shapes.h"
-#include "respira/sim/simulator.h"
 #include "respira/sim/trunk_shapes.h"
 
-namespace respira::apps {
+namespace respira::apps::phantom {
 
 namespace {
 
-using Json = nlohmann::json;
-
-// ---------------------------------------------------------------- helpers
-
-// The largest "nice" number (1, 2 or 5 times a power of ten) <= x.
-double NiceFloor(double x) {
-  const double p = std::pow(10.0, std::floor(std::log10(x)));
-  for (double m : {5.0, 2.0, 1.0})
-    if (m * p <= x * (1 + 1e-12)) return m * p;
-  return p;
-}
-
-// A time step with a safety factor of at least 2 on the explicit limit of the
-// scene at rest (sim::Simulator::EstimateCriticalTimeStep), rounded down to a
-// nice number so that the scene file reads well.
-double StableTimeStep(const Json& scene, const std::string& dir) {
-  data_io::Scene s = data_io::ParseScene(scene.dump(), dir + "/scene.json", dir);
-  sim::Simulator<double> simulator(&s.model, s.options);
-  const double critical = simulator.EstimateCriticalTimeStep();
-  if (!(critical > 0)) throw std::runtime_error("phantom: could not estimate the critical time step");
-  return NiceFloor(0.5 * critical);
-}
-
-// Sets the time step (if not given), the sampling intervals (about 500
-// monitor rows and 50 frames), validates the scene by loading it the way
-// `respira simulate` will, and writes DIR/scene.json atomically.
-void WritePhantomScene(Json scene, const std::string& dir, double time_step_s) {
-  if (!(time_step_s > 0)) time_step_s = StableTimeStep(scene, dir);
-  Json& sim = scene["simulation"];
-  sim["time_step_s"] = time_step_s;
-  const double steps = std::round(sim["duration_s"].get<double>() / time_step_s);
-  sim["monitor_every_n_steps"] = std::max(1, static_cast<int>(std::round(steps / 500)));
-  sim["frame_every_n_steps"] = std::max(1, static_cast<int>(std::round(steps / 50)));
-  const std::string text = scene.dump(2) + "\n";
-  data_io::ParseScene(text, dir + "/scene.json", dir);  // throws if anything is wrong
-  data_io::WriteFileAtomically(dir + "/scene.json", text);
-  std::printf("wrote %s/scene.json (time step %g s, %g steps)\n", dir.c_str(), time_step_s, steps);
-  std::printf("run it with: respira simulate %s/scene.json --out %s/run\n", dir.c_str(), dir.c_str());
-}
-
-// ---------------------------------------------------------------- sphere
-
-struct SphereArgs {
-  int nodes = 642;
-  std::string out;
-  double radius_m = 0.05;
-  double mass_kg = 0.1;
-  double k_elasticity_N_per_m = 1000.0;
-  double damping_time_s = 0.05;
-  double push_N = 0.0;  // 0: 0.2 N * 642 / nodes
-  double duration_s = 1.0;
-  double time_step_s = 0.0;  // 0: chosen from the critical time step
-};
-
-std::string ValidIcosphereNodes() {
-  std::string s;
-  for (int level = 0; level <= 8; ++level) s += (s.empty() ? "" : ", ") + std::to_string(10 * (1 << (2 * level)) + 2);
-  return s;
-}
-
-// An elastic, incompressible icosphere falling under gravity in a viscous
-// medium, pushed sideways on a patch around (R, 0, 0): the push ramps up from
-// 0.1 s to 0.3 s, holds until 0.6 s and is released by 0.8 s, so a run shows
-// loading, holding and recovery. The mesh is written in millimetres
-// (exercising the unit conversion of scene files).
-//
-// Resolution: the total mass and the viscous time constant tau = m_i / c_i
-// are the same for every node count (c_i = (mass / nodes) / tau), so gravity
-// only translates the body (terminal velocity g tau). The shape-memory
-// stiffness k is per node; at a fixed k the body's stiffness against a broad
-// push falls roughly as 1 / nodes (measured: the indentation grows about 4x
-// from 642 to 2562 nodes), so the default push is 0.2 N * 642 / nodes, which
-// keeps the indentation of the same order at every resolution. (Scaling k
-// with the node count instead would shrink the stable time step as 1 / nodes.)
-int RunSpherePhantom(const SphereArgs& a) {
-  const int level = sim::IcosphereSubdivisionsForNodes(a.nodes);
-  if (level < 0)
-    throw data_io::IoError("--nodes", "",
-                           "an icosphere has 10 * 4^k + 2 nodes; " + std::to_string(a.nodes) +
-                               " is not one of them (valid: " + ValidIcosphereNodes() + ", ...)");
-  if (!(a.radius_m > 0) || !(a.mass_kg > 0) || !(a.k_elasticity_N_per_m >= 0) || !(a.damping_time_s > 0) ||
-      !(a.duration_s >= 0) || !(a.time_step_s >= 0) || !std::isfinite(a.push_N))
-    throw data_io::IoError("command line", "", "phantom parameters must be positive and finite");
-  data_io::MakeDirectories(a.out);
-  Eigen::MatrixX3d V;
-  sim::MatrixX3i F;
-  sim::MakeIcosphere(level, a.radius_m, Eigen::Vector3d::Zero(), &V, &F);
-  data_io::Mesh mesh;
-  mesh.V = V * 1000.0;
-  mesh.F = F;
-  mesh.unit = data_io::LengthUnit::kMillimetre;
-  data_io::WriteMesh(a.out + "/sphere.ply", mesh);
-
-  const double R = a.radius_m;
-  const double push_N = a.push_N != 0.0 ? a.push_N : 0.2 * 642.0 / a.nodes;
-  const double damping = a.mass_kg / a.nodes / a.damping_time_s;
-  // Arrays are spelled Json::array(...) and objects Json::object(...): braced
-  // initialisers alone are ambiguous for one-element arrays.
-  using O = Json::object_t;
-  Json region = O{{"name", "sphere"},
-                  {"kind", "elastic"},
-                  {"mesh", O{{"file", "sphere.ply"}, {"units", "mm"}}},
-                  {"mass_kg", a.mass_kg},
-                  {"k_elasticity_N_per_m", a.k_elasticity_N_per_m},
-                  {"damping_N_s_per_m", damping},
-                  {"closed", true}};
-  Json compartment = O{{"name", "sphere"}, {"regions", Json::array({"sphere"})}, {"tolerance_relative", 1e-12}};
-  Json push = O{{"type", "local_force"},
-                {"name", "push"},
-                {"elements", O{{"region", "sphere"},
-                               {"within_sphere", O{{"centre_m", Json::array({R, 0.0, 0.0})}, {"radius_m", 0.35 * R}}}}},
-                {"total_force_N", Json::array({-push_N, 0.0, 0.0})},
-                {"events", Json::array({Json::array({0.0, 0.0}), Json::array({0.1, 0.0}), Json::array({0.3, 1.0}),
-                                        Json::array({0.6, 1.0}), Json::array({0.8, 0.0})})}};
-  Json track = Json::array(
-      {O{{"name", "pushed"}, {"region", "sphere"}, {"nearest_to_m", Json::array({R, 0.0, 0.0})}},
-       O{{"name", "top"}, {"region", "sphere"}, {"nearest_to_m", Json::array({0.0, 0.0, R})}}});
-  Json scene = O{
-      {"format", "respira-scene"},
-      {"version", data_io::kSceneFormatVersion},
-      {"description", "respira phantom sphere: elastic incompressible icosphere of " + std::to_string(a.nodes) +
-                          " nodes falling under gravity in a viscous medium, pushed sideways on a patch"},
-      {"simulation", O{{"time_step_s", 1e-4}, {"duration_s", a.duration_s}, {"integrator", "symplectic_euler"},
-                       {"threads", 1}}},
-      {"environment", O{{"gravity_m_per_s2", Json::array({0.0, 0.0, -9.81})}}},
-      {"regions", Json::array({region})},
-      {"compartments", Json::array({compartment})},
-      {"loads", Json::array({push})},
-      {"monitors", O{{"track", track}}},
-  };
-  WritePhantomScene(scene, a.out, a.time_step_s);
-  std::printf("wrote %s/sphere.ply (%d nodes, %lld triangles, in mm)\n", a.out.c_str(), a.nodes,
-              static_cast<long long>(F.rows()));
-  return 0;
-}
-
-void AddSpherePhantom(CLI::App& phantom, CommandRunner& run) {
-  auto a = std::make_shared<SphereArgs>();
-  auto* cmd = phantom.add_subcommand("sphere", "Elastic incompressible icosphere under gravity and a local push");
-  cmd->add_option("--nodes", a->nodes, "Node count: 10 * 4^k + 2 (642, 2562, 10242, 40962, ...)")
-      ->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory (scene.json, sphere.ply)")->required();
-  cmd->add_option("--radius-m", a->radius_m, "Radius (m)")->capture_default_str();
-  cmd->add_option("--mass-kg", a->mass_kg, "Total mass (kg)")->capture_default_str();
-  cmd->add_option("--k-elasticity-N-per-m", a->k_elasticity_N_per_m, "Shape-memory stiffness per node (N/m)")
-      ->capture_default_str();
-  cmd->add_option("--damping-time-s", a->damping_time_s,
-                  "Viscous time constant m_i / c_i of the medium (s)")
-      ->capture_default_str();
-  cmd->add_option("--push-N", a->push_N, "Total sideways push on the patch (N); default 0.2 * 642 / nodes")->capture_default_str();
-  cmd->add_option("--duration-s", a->duration_s, "Simulated duration (s)")->capture_default_str();
-  cmd->add_option("--time-step-s", a->time_step_s,
-                  "Time step (s); default: half the critical time step, rounded down to 1, 2 or 5 x 10^k");
-  cmd->callback([a, &run] { run = [a] { return RunSpherePhantom(*a); }; });
-}
-
-// ---------------------------------------------------------------- rbc
-
-struct RbcArgs {
-  int nodes = 642;
-  std::string out;
-  double diameter_m = 7.8e-6;
-  std::vector<double> force_pN = {0, 50, 100, 150, 200};
-  double mass_kg = 1e-6;
-  double k_elasticity_N_per_m = 2e-2;
-  double damping_N_s_per_m = 2.5e-7;
-  double hold_s = 0.3;
-  double ramp_s = 0.01;
-  double time_step_s = 0.0;  // 0: chosen from the critical time step
-};
-
-// A red blood cell stretched by optical tweezers (Mills et al. 2004 style):
-// one elastic region with the Evans-Fung biconcave rest shape
-// (sim::MakeEvansFungCell), its volume kept by a compartment, and equal and
-// opposite forces along x on two contact patches about 2 um across (within
-// 1 um of the rim points (+-D/2, 0, 0)). The force follows a staircase: each
-// level of --force-pN is held for hold_s after a linear ramp of ramp_s from
-// the previous one; DIR/protocol.json lists the plateaus. Tracked elements at
-// (+-D/2, 0, 0) and (0, +-D/2, 0) give the axial and transverse diameters.
-//
-// Units: SI throughout (m, N, kg, s): 1 um = 1e-6 m, 1 pN = 1e-12 N.
-// Quasi-statics: the equilibrium under a constant force does not depend on
-// the mass or the damping, so the mass is scaled up (default 1e-6 kg, ~1e7
-// times a real cell's ~1e-13 kg) so that the critical time step allows
-// 1e-4 s (the step chosen at 642 nodes), and the damping per node (2.5e-7
-// N s/m, about a tenth of critical for one node on its shape memory) was
-// tuned at 642 nodes so that the slow whole-cell stretching mode settles
-// (measured: diameters change < 1e-3 um over the last 0.05 s of a 0.3 s
-// plateau). The shape memory resists in-plane stretching only weakly, so
-// the default stiffness gives ~0.6 um of axial extension at 200 pN, less
-// than a real cell's ~4 um: the calibration of a later issue fits k.
-// The plateau's end is the equilibrium that a calibration should read.
-int RunRbcPhantom(const RbcArgs& a) {
-  const int level = sim::IcosphereSubdivisionsForNodes(a.nodes);
-  if (level < 1)
-    throw data_io::IoError("--nodes", "",
-                           "the cell is an icosphere with 10 * 4^k + 2 nodes, k >= 1; " + std::to_string(a.nodes) +
-                               " is not one of them (valid: " + ValidIcosphereNodes().substr(4) + ", ...)");
-  if (!(a.diameter_m > 0) || !(a.mass_kg > 0) || !(a.k_elasticity_N_per_m > 0) || !(a.damping_N_s_per_m >= 0) ||
-      !(a.hold_s > 0) || !(a.ramp_s > 0) || !(a.time_step_s >= 0) || !std::isfinite(a.diameter_m) ||
-      !std::isfinite(a.mass_kg) || !std::isfinite(a.k_elasticity_N_per_m) || !std::isfinite(a.hold_s) ||
-      !std::isfinite(a.ramp_s))
-    throw data_io::IoError("command line", "", "phantom parameters must be positive and finite");
-  if (a.force_pN.empty()) throw data_io::IoError("--force-pN", "", "give at least one force level");
-  double max_pN = 0;
-  for (double f : a.force_pN) {
-    if (!(f >= 0) || !std::isfinite(f))
-      throw data_io::IoError("--force-pN", "", "force levels must be finite and >= 0 (pN)");
-    max_pN = std::max(max_pN, f);
-  }
-  data_io::MakeDirectories(a.out);
-  Eigen::MatrixX3d V;
-  sim::MatrixX3i F;
-  sim::MakeEvansFungCell(level, a.diameter_m, &V, &F);
-  data_io::Mesh mesh;
-  mesh.V = V;
-  mesh.F = F;
-  mesh.unit = data_io::LengthUnit::kMetre;
-  data_io::WriteMesh(a.out + "/cell.ply", mesh);
-
-  const double R = 0.5 * a.diameter_m;
-  const double patch_radius_m = 1e-6;
-  const double damping = a.damping_N_s_per_m;
-  const double max_N = max_pN * 1e-12;
-
-  // The staircase as load events (factor of max_N): level k is reached at
-  // the end of its ramp and held for hold_s.
-  Json events = Json::array();
-  Json levels = Json::array();
-  double t = 0;
-  for (size_t k = 0; k < a.force_pN.size(); ++k) {
-    const double factor = max_pN > 0 ? a.force_pN[k] / max_pN : 0.0;
-    if (k > 0) t += a.ramp_s;
-    events.push_back(Json::array({t, factor}));
-    levels.push_back(Json::object_t{{"force_pN", a.force_pN[k]},
-                                    {"force_N", a.force_pN[k] * 1e-12},
-                                    {"plateau_start_s", t},
-                                    {"plateau_end_s", t + a.hold_s}});
-    t += a.hold_s;
-    events.push_back(Json::array({t, factor}));
-  }
-  const double duration_s = t;
-
-  using O = Json::object_t;
-  Json region = O{{"name", "cell"},
-                  {"kind", "elastic"},
-                  {"mesh", O{{"file", "cell.ply"}, {"units", "m"}}},
-                  {"mass_kg", a.mass_kg},
-                  {"k_elasticity_N_per_m", a.k_elasticity_N_per_m},
-                  {"damping_N_s_per_m", damping},
-                  {"closed", true}};
-  Json compartment = O{{"name", "cell"}, {"regions", Json::array({"cell"})}, {"tolerance_relative", 1e-12}};
-  auto tweezer = [&](const std::string& name, double side) {
-    return O{{"type", "local_force"},
-             {"name", name},
-             {"elements", O{{"region", "cell"},
-                            {"within_sphere", O{{"centre_m", Json::array({side * R, 0.0, 0.0})},
-                                                {"radius_m", patch_radius_m}}}}},
-             {"total_force_N", Json::array({side * max_N, 0.0, 0.0})},
-             {"events", events}};
-  };
-  auto tracked = [&](const std::string& name, double x, double y) {
-    return O{{"name", name}, {"region", "cell"}, {"nearest_to_m", Json::array({x, y, 0.0})}};
-  };
-  Json track = Json::array({tracked("x_plus", R, 0), tracked("x_minus", -R, 0), tracked("y_plus", 0, R),
-                            tracked("y_minus", 0, -R)});
-  Json scene = O{
-      {"format", "respira-scene"},
-      {"version", data_io::kSceneFormatVersion},
-      {"simulation", O{{"time_step_s", 1e-4}, {"duration_s", duration_s}, {"integrator", "symplectic_euler"},
-                       {"threads", 1}}},
-      {"environment", O{{"gravity_m_per_s2", Json::array({0.0, 0.0, 0.0})}}},
-      {"regions", Json::array({region})},
-      {"compartments", Json::array({compartment})},
-      {"loads", Json::array({tweezer("tweezer_plus", 1.0), tweezer("tweezer_minus", -1.0)})},
-      {"monitors", O{{"track", track}}},
-  };
-  const double time_step_s = a.time_step_s > 0 ? a.time_step_s : StableTimeStep(scene, a.out);
-  std::ostringstream description;
-  description << "respira phantom rbc: Evans-Fung biconcave red blood cell, " << a.diameter_m
-              << " m across, " << a.nodes
-              << " nodes, volume kept, stretched along x by equal and opposite optical-tweezers forces on "
-                 "patches 2e-6 m across (force staircase in protocol.json). SI units: lengths in metres "
-                 "(1 um = 1e-6 m), forces in newtons (200 pN = 2e-10 N), time step "
-              << time_step_s << " s. The mass (" << a.mass_kg
-              << " kg) is scaled up from a real cell's ~1e-13 kg for numerical convenience: the equilibrium "
-                 "under each force level does not depend on it. Axial diameter = x_plus.x_m - x_minus.x_m, "
-                 "transverse = y_plus.y_m - y_minus.y_m in monitors.csv.";
-  scene["description"] = description.str();
-  WritePhantomScene(scene, a.out, time_step_s);
-
-  Json protocol = O{
-      {"format", "respira-rbc-protocol"},
-      {"description", "Force staircase of the scene: read the equilibrium diameters at the end of each plateau "
-                      "(forces in N and pN, times in s, lengths in m)."},
-      {"diameter_m", a.diameter_m},
-      {"contact_patch_radius_m", patch_radius_m},
-      {"axial_diameter", O{{"plus", "x_plus.x_m"}, {"minus", "x_minus.x_m"}}},
-      {"transverse_diameter", O{{"plus", "y_plus.y_m"}, {"minus", "y_minus.y_m"}}},
-      {"volume_column", "cell.volume_m3"},
-      {"levels", levels},
-  };
-  data_io::WriteFileAtomically(a.out + "/protocol.json", protocol.dump(2) + "\n");
-  std::printf("wrote %s/cell.ply (%d nodes, %lld triangles, in m) and %s/protocol.json (%zu force levels)\n",
-              a.out.c_str(), a.nodes, static_cast<long long>(F.rows()), a.out.c_str(), a.force_pN.size());
-  return 0;
-}
-
-void AddRbcPhantom(CLI::App& phantom, CommandRunner& run) {
-  auto a = std::make_shared<RbcArgs>();
-  auto* cmd = phantom.add_subcommand(
-      "rbc",
-      "Red blood cell (Evans-Fung biconcave shape, volume kept) stretched by optical tweezers along a force "
-      "staircase. SI units: lengths in metres, forces in newtons (200 pN = 2e-10 N), mass scaled up for a "
-      "1e-4 s time step at 642 nodes (equilibria do not depend on it)");
-  cmd->add_option("--nodes", a->nodes, "Node count: 10 * 4^k + 2, k >= 1 (42, 162, 642, 2562, ...)")
-      ->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory (scene.json, cell.ply, protocol.json)")->required();
-  cmd->add_option("--force-pN", a->force_pN,
-                  "Force levels of the staircase, comma separated, in piconewtons (each pulls both ends)")
-      ->delimiter(',')
-      ->capture_default_str();
-  cmd->add_option("--diameter-m", a->diameter_m, "Cell diameter (m)")->capture_default_str();
-  cmd->add_option("--mass-kg", a->mass_kg, "Total mass (kg), scaled up for numerical convenience")
-      ->capture_default_str();
-  cmd->add_option("--k-elasticity-N-per-m", a->k_elasticity_N_per_m, "Shape-memory stiffness per node (N/m)")
-      ->capture_default_str();
-  cmd->add_option("--damping-N-s-per-m", a->damping_N_s_per_m,
-                  "Viscous medium per node (N s/m), tuned for settling at 642 nodes")
-      ->capture_default_str();
-  cmd->add_option("--hold-s", a->hold_s, "Plateau length of each force level (s)")->capture_default_str();
-  cmd->add_option("--ramp-s", a->ramp_s, "Ramp between force levels (s)")->capture_default_str();
-  cmd->add_option("--time-step-s", a->time_step_s,
-                  "Time step (s); default: half the critical time step, rounded down to 1, 2 or 5 x 10^k");
-  cmd->callback([a, &run] { run = [a] { return RunRbcPhantom(*a); }; });
-}
-
-// ---------------------------------------------------------------- trunk
+using O = Json::object_t;
 
 struct TrunkArgs {
   std::string out;
@@ -399,25 +51,7 @@ std::string RibName(int side, int i) {
   return buf;
 }
 
-// Writes V, F (m) as DIR/name.ply and returns the scene's mesh object.
-Json WriteTrunkMesh(const std::string& dir, const std::string& name, const Eigen::MatrixX3d& V,
-                    const sim::MatrixX3i& F) {
-  data_io::Mesh mesh;
-  mesh.V = V;
-  mesh.F = F;
-  mesh.unit = data_io::LengthUnit::kMetre;
-  data_io::WriteMesh(dir + "/" + name + ".ply", mesh);
-  return Json::object_t{{"file", name + ".ply"}, {"units", "m"}};
-}
 
-// The smallest icosphere level (1..7) whose mapped surface has a mean edge
-// <= target_m (7 if none).
-template <typename Make>
-int LevelForMeanEdge(double target_m, Make make) {
-  for (int level = 1; level < 7; ++level)
-    if (make(level) <= target_m) return level;
-  return 7;
-}
 
 // The generic trunk (the source paper's Figure 4), RAS, metres; z = 0 is the
 // diaphragm rim. Geometry in sim/trunk_shapes.h. Parts:
@@ -474,7 +108,6 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   else if (a.posture == "none") gravity = Json::array({0.0, 0.0, 0.0});
   else throw data_io::IoError("--posture", "", "expected supine, upright or none, got '" + a.posture + "'");
   data_io::MakeDirectories(a.out);
-  using O = Json::object_t;
   const int N = a.ribs;
   const double H = a.height_m, W = a.width_m, D = a.depth_m;
   const double z_top = 0.5 * H;           // posterior end of the first rib
@@ -504,7 +137,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
     Eigen::MatrixX3d V;
     sim::MatrixX3i F;
     sim::MakeBoxTube(path, 0.03, 0.03, &V, &F);
-    regions.push_back(O{{"name", "spine"}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, "spine", V, F)},
+    regions.push_back(O{{"name", "spine"}, {"kind", "rigid"}, {"mesh", WriteMeshPly(a.out, "spine", V, F)},
                         {"mass_kg", 1.0}, {"rigid", O{{"motion", "fixed"}}}});
   }
   // Ribs.
@@ -518,7 +151,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
       sim::MatrixX3i F;
       sim::MakeBoxTube(line, rib_w, rib_h, &V, &F);
       const std::string name = RibName(side, i);
-      regions.push_back(O{{"name", name}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, name, V, F)},
+      regions.push_back(O{{"name", name}, {"kind", "rigid"}, {"mesh", WriteMeshPly(a.out, name, V, F)},
                           {"mass_kg", 0.08}, {"damping_N_s_per_m", 0.08 / V.rows() / a.damping_time_s},
                           {"rigid", O{{"motion", "free"}}}});
       rib_V.push_back(V);
@@ -541,7 +174,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
     Eigen::MatrixX3d V;
     sim::MatrixX3i F;
     sim::MakeBoxTube(path, 0.03, 0.012, &V, &F);
-    regions.push_back(O{{"name", "sternum"}, {"kind", "rigid"}, {"mesh", WriteTrunkMesh(a.out, "sternum", V, F)},
+    regions.push_back(O{{"name", "sternum"}, {"kind", "rigid"}, {"mesh", WriteMeshPly(a.out, "sternum", V, F)},
                         {"mass_kg", 0.1}, {"damping_N_s_per_m", 0.1 / 8 / a.damping_time_s},
                         {"rigid", O{{"motion", "free"}}}});
   }
@@ -589,7 +222,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   regions.push_back(O{
       {"name", "diaphragm"},
       {"kind", "muscular"},
-      {"mesh", WriteTrunkMesh(a.out, "diaphragm", Vd, Fd2)},
+      {"mesh", WriteMeshPly(a.out, "diaphragm", Vd, Fd2)},
       {"mass_kg", dome_mass},
       {"k_elasticity_N_per_m", a.diaphragm_k_elasticity_N_per_m},
       {"damping_N_s_per_m", (dome_mass + abdomen_mass) / nodes_cavity / a.damping_time_s},
@@ -603,7 +236,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
                                           {"peak", a.activation_peak}}}}}}}});
   regions.push_back(O{{"name", "abdomen"},
                       {"kind", "elastic"},
-                      {"mesh", WriteTrunkMesh(a.out, "abdomen", Va, Fa2)},
+                      {"mesh", WriteMeshPly(a.out, "abdomen", Va, Fa2)},
                       {"mass_kg", abdomen_mass},
                       {"k_elasticity_N_per_m", a.abdomen_k_N_per_m},
                       {"damping_N_s_per_m", (dome_mass + abdomen_mass) / nodes_cavity / a.damping_time_s}});
@@ -632,7 +265,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
     sim::MatrixX3i F;
     sim::MakeBoxTube(path, 0.04, 0.03, &V, &F);
     regions.push_back(O{{"name", "mediastinum"}, {"kind", "rigid"},
-                        {"mesh", WriteTrunkMesh(a.out, "mediastinum", V, F)}, {"mass_kg", 0.5},
+                        {"mesh", WriteMeshPly(a.out, "mediastinum", V, F)}, {"mass_kg", 0.5},
                         {"rigid", O{{"motion", "fixed"}}}});
     if (apex_ring.empty()) throw data_io::IoError("--mean-edge-m", "", "the mesh is too coarse for the dome's apex ring");
     for (int v : apex_ring)
@@ -663,7 +296,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   lungs(lung_level, &Vl, &Fl);
   Json lung_follows = rib_names;
   lung_follows.push_back("diaphragm");
-  regions.push_back(O{{"name", "lungs"}, {"kind", "layer"}, {"mesh", WriteTrunkMesh(a.out, "lungs", Vl, Fl)},
+  regions.push_back(O{{"name", "lungs"}, {"kind", "layer"}, {"mesh", WriteMeshPly(a.out, "lungs", Vl, Fl)},
                       {"layer", O{{"follows", lung_follows}}}});
   Eigen::MatrixX3d Vs;
   sim::MatrixX3i Fs;
@@ -671,7 +304,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   Json skin_follows = rib_names;
   skin_follows.push_back("sternum");
   skin_follows.push_back("abdomen");
-  regions.push_back(O{{"name", "skin"}, {"kind", "layer"}, {"mesh", WriteTrunkMesh(a.out, "skin", Vs, Fs)},
+  regions.push_back(O{{"name", "skin"}, {"kind", "layer"}, {"mesh", WriteMeshPly(a.out, "skin", Vs, Fs)},
                       {"layer", O{{"follows", skin_follows}}}});
 
   Json compartment = O{{"name", "abdomen_compartment"}, {"regions", Json::array({"diaphragm", "abdomen"})},
@@ -734,6 +367,7 @@ int RunTrunkPhantom(const TrunkArgs& a) {
               static_cast<long long>(Vs.rows()));
   return 0;
 }
+}  // namespace
 
 void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   auto a = std::make_shared<TrunkArgs>();
@@ -780,21 +414,4 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->callback([a, &run] { run = [a] { return RunTrunkPhantom(*a); }; });
 }
 
-// ---------------------------------------------------------------- registry
-
-using PhantomRegistrar = void (*)(CLI::App& phantom, CommandRunner& run);
-constexpr PhantomRegistrar kPhantoms[] = {
-    AddSpherePhantom,
-    AddRbcPhantom,
-    AddTrunkPhantom,
-};
-
-}  // namespace
-
-void AddPhantomCommand(CLI::App& app, CommandRunner& run) {
-  auto* cmd = app.add_subcommand("phantom", "Write a synthetic scene (scene.json + meshes) for tests and demos: sphere, rbc, trunk");
-  cmd->require_subcommand(1);
-  for (PhantomRegistrar add : kPhantoms) add(*cmd, run);
-}
-
-}  // namespace respira::apps
+}  // namespace respira::apps::phantom
