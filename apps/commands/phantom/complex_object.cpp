@@ -78,7 +78,7 @@ double EllipsoidSliceVolume(double a, double b, double h, double x0, double x1) 
 // (-(a + offset), 0, 0) and (a + offset, 0, 0)).
 // Defaults tuned on 642 nodes. Measured there (1e-4 s step, one 1 s period:
 // activation up over 0-0.25 s, down over 0.25-0.5 s, rest; 1.4 s wall on
-// this 2-core box, 2026-12-14): muscle_tip moves +x (towards the bone) by
+// this 2-core box, 2026-12-13): muscle_tip moves +x (towards the bone) by
 // 8.4 mm (most at 0.28 s); tissue_tip moves out by 5.6 mm (at 0.29 s); both
 // lag the relaxation (still 5.1 and 3.5 mm at 0.5 s) and are back to 0.5 mm
 // at 0.6 s, 0.01 mm at 0.75 s, < 1e-4 mm at 1 s; the compartment volume is
