@@ -63,6 +63,30 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
   for (const auto& c : model_->compartments) max_corners = std::max<size_t>(max_corners, 3 * c.triangles.rows());
   ws_.corner_gradient.setZero(3, static_cast<Eigen::Index>(max_corners));
   ws_.pressure_Pa.assign(model_->compartments.size(), T(0));
+  {
+    // Which constraints can move a compartment's elements (its coupling).
+    std::vector<int> users(n, 0);  // compartments and contacts using an element
+    for (const auto& c : model_->compartments)
+      for (Index e : c.vertices) ++users[e];
+    for (const auto& pair : model_->contacts) {
+      std::vector<uint8_t> in(n, 0);
+      for (Index e : pair.elements) in[e] = 1;
+      for (Eigen::Index f = 0; f < pair.surface.rows(); ++f)
+        for (int k = 0; k < 3; ++k) in[pair.surface(f, k)] = 1;
+      for (int i = 0; i < n; ++i) users[i] += in[i];
+    }
+    std::vector<uint8_t> jointed_body(model_->rigid_bodies.size(), 0);
+    for (const Joint& j : model_->joints) {
+      if (j.body_a >= 0) jointed_body[j.body_a] = 1;
+      if (j.body_b >= 0) jointed_body[j.body_b] = 1;
+    }
+    ws_.compartment_coupled.assign(model_->compartments.size(), 0);
+    for (size_t c = 0; c < model_->compartments.size(); ++c)
+      for (Index e : model_->compartments[c].vertices) {
+        const int body = ws_.rigid_owner[e];
+        if (users[e] > 1 || (body >= 0 && jointed_body[body])) ws_.compartment_coupled[c] = 1;
+      }
+  }
   ws_.residual_m3.assign(model_->compartments.size(), 0.0);
   ws_.memory_self.resize(model_->regions.size());
   ws_.memory_ring.resize(model_->regions.size());

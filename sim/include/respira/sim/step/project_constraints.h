@@ -207,18 +207,35 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
   }
   double joint_tolerance = 1e300;
   for (const Joint& j : model->joints) joint_tolerance = std::min(joint_tolerance, j.tolerance_m);
-  // One compartment alone is solved exactly by one projection; coupled
-  // constraints (several compartments, joints) are swept in turn until all
-  // residuals are within tolerance.
+  // A compartment that no other constraint can disturb
+  // (ws->compartment_coupled) is solved exactly by one projection, once: the
+  // sweep below then leaves its volume alone. (Re-projecting it on every
+  // sweep of, say, the rib joints cost half of the trunk's step.)
+  size_t coupled = 0;
+  for (size_t c = 0; c < nc; ++c) {
+    if (ws->compartment_coupled[c]) {
+      ++coupled;
+      continue;
+    }
+    if (!ProjectCompartment(model, model->compartments[c], dt, par, ws, &ws->pressure_Pa[c], error)) return false;
+    ws->residual_m3[c] = 0.0;  // exact up to round-off; measured by the monitors
+  }
+  // The rest (coupled compartments, joints, contacts) is swept in turn until
+  // every residual is within its tolerance. Rigid elements are re-placed
+  // after each joint pass only when a contact or a coupled compartment looks
+  // at them.
+  const bool place_each_sweep = contacts || coupled > 0;
   for (int sweep = 0; sweep < max_sweeps; ++sweep) {
+    if (coupled == 0 && !joints && !contacts) break;
     ws->last_sweeps = sweep + 1;
     for (size_t c = 0; c < nc; ++c) {
+      if (!ws->compartment_coupled[c]) continue;
       if (!ProjectCompartment(model, model->compartments[c], dt, par, ws, &ws->pressure_Pa[c], error))
         return false;
     }
     if (joints) {
       ProjectJoints(model, ws);
-      PlaceRigidElements(model);
+      if (place_each_sweep) PlaceRigidElements(model);
     }
     int contact_moves = 0;
     for (size_t c = 0; c < model->contacts.size(); ++c) {
@@ -227,22 +244,28 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
                                            &ws->contact_search[c], par)
                            .projected;
     }
-    if (nc == 1 && !joints && !contacts) {
-      ws->residual_m3[0] = 0.0;  // exact up to round-off; measured by the monitors
+    if (coupled == 1 && nc == 1 && !joints && !contacts) {
+      ws->residual_m3[0] = 0.0;  // one projection is exact up to round-off
       PlaceLayers(model, par, ws);
       return true;
     }
     bool all_within = (!joints || JointError(*model) <= joint_tolerance) && contact_moves == 0;
     for (size_t c = 0; c < nc; ++c) {
+      if (!ws->compartment_coupled[c]) continue;
       const Compartment<T>& comp = model->compartments[c];
       ws->residual_m3[c] = ValueOf(CompartmentVolume(model->x, comp, par, &ws->block_sums) -
                                    comp.target_volume_m3);
       if (std::abs(ws->residual_m3[c]) > comp.tolerance_m3) all_within = false;
     }
     if (all_within) {
+      if (joints && !place_each_sweep) PlaceRigidElements(model);
       PlaceLayers(model, par, ws);
       return true;
     }
+  }
+  if (coupled == 0 && !joints && !contacts) {
+    PlaceLayers(model, par, ws);
+    return true;
   }
   if (error) {
     *error = "coupled constraints did not converge in " + std::to_string(max_sweeps) + " sweeps";

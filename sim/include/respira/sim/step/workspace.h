@@ -40,6 +40,12 @@ struct StepWorkspace {
   std::vector<T> pressure_Pa;
   std::vector<double> residual_m3;
   int last_sweeps = 0;
+  // Per compartment: 1 if another constraint can change its volume (it
+  // shares an element with another compartment or a contact pair, or holds
+  // elements of a rigid body that a joint moves), so that it must be swept
+  // with them; 0: it is projected once per step, exactly (see
+  // ProjectConstraints). Set by Simulator from the model's topology.
+  std::vector<uint8_t> compartment_coupled;
   // Rigid bodies: elements slaved to a body, poses at the start of the step,
   // and whether a joint corrected the body in this step.
   std::vector<int> rigid_owner;  // body index per element, -1 if none
