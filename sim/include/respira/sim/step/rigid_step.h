@@ -79,83 +79,101 @@ void PlaceRigidElements(Model<T>* model) {
   }
 }
 
-namespace internal {
-template <typename T>
-T InverseMassAlong(const RigidBody<T>* b, const Vec3<T>& r, const Vec3<T>& n) {
-  if (!b || !b->movable()) return T(0);
-  const Vec3<T> rn = r.cross(n);
-  return T(1) / b->mass_kg + rn.dot(b->InertiaWorld().inverse() * rn);
-}
-template <typename T>
-void ApplyPositionalImpulse(RigidBody<T>* b, const Vec3<T>& r, const Vec3<T>& p) {
-  if (!b || !b->movable()) return;
-  b->centre_m += p / b->mass_kg;
-  b->orientation = RotateByVector(b->orientation, Vec3<T>(b->InertiaWorld().inverse() * r.cross(p)));
-}
-template <typename T>
-T InverseInertiaAlong(const RigidBody<T>* b, const Vec3<T>& n) {
-  if (!b || !b->movable()) return T(0);
-  return n.dot(b->InertiaWorld().inverse() * n);
-}
-template <typename T>
-void ApplyAngularImpulse(RigidBody<T>* b, const Vec3<T>& L) {
-  if (!b || !b->movable()) return;
-  b->orientation = RotateByVector(b->orientation, Vec3<T>(b->InertiaWorld().inverse() * L));
-}
-}  // namespace internal
 
-// One Gauss-Seidel sweep over the joints. Returns the largest anchor error
-// (m) before the sweep's corrections; marks corrected bodies.
+// One Gauss-Seidel sweep over the joints. Each joint is projected by itself
+// exactly: its constraint C (3 rows: anchor_a - anchor_b; a hinge adds 2:
+// t_k . (u_a - u_b), with t_1, t_2 perpendicular to u_b) is driven to zero by
+// a few Gauss-Newton steps of the mass-weighted projection
+//   J M^-1 J^T lambda = -C,   (dc, dtheta)_body = M_body^-1 J_body^T lambda,
+// with M_body = diag(m I, I_world) and J the constraint's derivative with
+// respect to each body's translation and world rotation vector. Solving the
+// rows together matters: alternating the anchor and the axis corrections of
+// one hinge converges only linearly (about 40 sweeps to 1e-10 m on the
+// trunk's ribs); the joint's own solve converges quadratically, so the sweep
+// converges at the rate of the coupling between joints alone (none for ribs
+// hinged to a fixed spine). Returns the largest anchor error (m) before the
+// sweep's corrections; marks corrected bodies.
 template <typename T>
 double ProjectJoints(Model<T>* model, StepWorkspace<T>* ws) {
+  using M3 = Eigen::Matrix<T, 3, 3>;
+  using M5 = Eigen::Matrix<T, 5, 5>;
+  using V5 = Eigen::Matrix<T, 5, 1>;
   double worst = 0;
   for (const Joint& j : model->joints) {
-    RigidBody<T>* a = j.body_a >= 0 ? &model->rigid_bodies[j.body_a] : nullptr;
-    RigidBody<T>* b = j.body_b >= 0 ? &model->rigid_bodies[j.body_b] : nullptr;
-    auto anchor = [](RigidBody<T>* body, const Eigen::Vector3d& p) -> Vec3<T> {
-      return body ? BodyToWorld(*body, p) : Vec3<T>(p.template cast<T>());
-    };
-    // Position: bring the two anchors together. The correction is linear in
-    // the rotation, so it leaves an O(angle^2) remainder: a few local
-    // repetitions remove it before the sweep moves on (Gauss-Seidel across
-    // joints then converges at the rate of their coupling alone).
-    for (int local = 0; local < 4; ++local) {
-    const Vec3<T> pa = anchor(a, j.anchor_a_body_m), pb = anchor(b, j.anchor_b_body_m);
-    const Vec3<T> d = pb - pa;
-    const T c = Sqrt(d.squaredNorm());
-    if (local == 0) worst = std::max(worst, ValueOf(c));
-    if (ValueOf(c) <= 0.01 * j.tolerance_m) break;
-    {
-      const Vec3<T> n = d / c;
-      const Vec3<T> ra = a ? Vec3<T>(pa - a->centre_m) : Vec3<T>::Zero();
-      const Vec3<T> rb = b ? Vec3<T>(pb - b->centre_m) : Vec3<T>::Zero();
-      const T w = internal::InverseMassAlong(a, ra, n) + internal::InverseMassAlong(b, rb, n);
-      if (ValueOf(w) > 0) {
-        const Vec3<T> p = (c / w) * n;
-        internal::ApplyPositionalImpulse(a, ra, p);
-        internal::ApplyPositionalImpulse(b, rb, Vec3<T>(-p));
-      }
-    }
-    }
-    if (j.type == JointType::kHinge) for (int local = 0; local < 4; ++local) {
-      // Axes: rotate so that axis_a and axis_b coincide.
-      const Vec3<T> ua = a ? Vec3<T>(a->orientation * j.axis_a_body.template cast<T>())
-                           : Vec3<T>(j.axis_a_body.template cast<T>());
-      const Vec3<T> ub = b ? Vec3<T>(b->orientation * j.axis_b_body.template cast<T>())
-                           : Vec3<T>(j.axis_b_body.template cast<T>());
-      const Vec3<T> e = ua.cross(ub);
-      const T s = Sqrt(e.squaredNorm());
-      if (ValueOf(s) <= 0.01 * j.tolerance_m) break;
-      {
-        const Vec3<T> n = e / s;
-        using std::asin;
-        const T theta = ValueOf(s) < 1.0 ? T(asin(s)) : T(0.5 * M_PI);
-        const T w = internal::InverseInertiaAlong(a, n) + internal::InverseInertiaAlong(b, n);
-        if (ValueOf(w) > 0) {
-          const Vec3<T> L = (theta / w) * n;
-          internal::ApplyAngularImpulse(a, L);
-          internal::ApplyAngularImpulse(b, Vec3<T>(-L));
+    RigidBody<T>* body[2] = {j.body_a >= 0 ? &model->rigid_bodies[j.body_a] : nullptr,
+                             j.body_b >= 0 ? &model->rigid_bodies[j.body_b] : nullptr};
+    const bool moves[2] = {body[0] && body[0]->movable(), body[1] && body[1]->movable()};
+    const Eigen::Vector3d* anchor_body[2] = {&j.anchor_a_body_m, &j.anchor_b_body_m};
+    const Eigen::Vector3d* axis_body[2] = {&j.axis_a_body, &j.axis_b_body};
+    const bool hinge = j.type == JointType::kHinge;
+    const int rows = hinge ? 5 : 3;
+    if (!moves[0] && !moves[1]) continue;
+    for (int iteration = 0; iteration < 6; ++iteration) {
+      Vec3<T> p[2], u[2], r[2];
+      M3 inv_inertia[2];
+      for (int s = 0; s < 2; ++s) {
+        if (body[s]) {
+          p[s] = BodyToWorld(*body[s], *anchor_body[s]);
+          u[s] = body[s]->orientation * axis_body[s]->template cast<T>();
+          r[s] = p[s] - body[s]->centre_m;
+        } else {
+          p[s] = anchor_body[s]->template cast<T>();
+          u[s] = axis_body[s]->template cast<T>();
+          r[s] = Vec3<T>::Zero();
         }
+        if (moves[s]) {
+          const M3 R = body[s]->orientation.toRotationMatrix();
+          inv_inertia[s] = R * body[s]->inertia_body_kg_m2.inverse() * R.transpose();
+        }
+      }
+      const Vec3<T> d = p[0] - p[1];
+      const double anchor_error = ValueOf(Sqrt(d.squaredNorm()));
+      if (iteration == 0) worst = std::max(worst, anchor_error);
+      // Axis rows: two directions perpendicular to u_b.
+      Vec3<T> t1 = Vec3<T>::Zero(), t2 = Vec3<T>::Zero();
+      V5 C = V5::Zero();
+      C.template head<3>() = d;
+      double axis_error = 0;
+      if (hinge) {
+        const Vec3<T> ub = u[1] / Sqrt(u[1].squaredNorm());
+        const Vec3<T> helper = std::abs(ValueOf(ub.x())) < 0.9 ? Vec3<T>::UnitX() : Vec3<T>::UnitY();
+        t1 = ub.cross(helper);
+        t1 /= Sqrt(t1.squaredNorm());
+        t2 = ub.cross(t1);
+        C(3) = t1.dot(u[0] - u[1]);
+        C(4) = t2.dot(u[0] - u[1]);
+        axis_error = std::max(std::abs(ValueOf(C(3))), std::abs(ValueOf(C(4))));
+      }
+      if (anchor_error <= 0.01 * j.tolerance_m && axis_error <= 0.01 * j.tolerance_m) break;
+      // Per body s (sign +1 for a, -1 for b): J_s = sign [I, -[r_s]x] for
+      // the anchor rows, sign [0, (u_s x t_k)^T] for the axis rows.
+      Eigen::Matrix<T, 5, 6> J[2];
+      M5 A = M5::Zero();
+      for (int s = 0; s < 2; ++s) {
+        if (!moves[s]) continue;
+        const T sign = s == 0 ? T(1) : T(-1);
+        J[s].setZero();
+        J[s].template block<3, 3>(0, 0) = sign * M3::Identity();
+        M3 rx;
+        rx << T(0), -r[s].z(), r[s].y(), r[s].z(), T(0), -r[s].x(), -r[s].y(), r[s].x(), T(0);
+        J[s].template block<3, 3>(0, 3) = -sign * rx;
+        if (hinge) {
+          J[s].template block<1, 3>(3, 3) = sign * u[s].cross(t1).transpose();
+          J[s].template block<1, 3>(4, 3) = sign * u[s].cross(t2).transpose();
+        }
+        Eigen::Matrix<T, 6, 6> Minv = Eigen::Matrix<T, 6, 6>::Zero();
+        Minv.template block<3, 3>(0, 0) = M3::Identity() / body[s]->mass_kg;
+        Minv.template block<3, 3>(3, 3) = inv_inertia[s];
+        A += J[s] * Minv * J[s].transpose();
+      }
+      if (!hinge) A.template block<2, 2>(3, 3).setIdentity();  // unused rows
+      const V5 lambda = A.ldlt().solve(-C);
+      for (int s = 0; s < 2; ++s) {
+        if (!moves[s]) continue;
+        const Eigen::Matrix<T, 6, 1> impulse = J[s].topRows(rows).transpose() * lambda.head(rows);
+        body[s]->centre_m += impulse.template head<3>() / body[s]->mass_kg;
+        body[s]->orientation =
+            RotateByVector(body[s]->orientation, Vec3<T>(inv_inertia[s] * impulse.template tail<3>()));
       }
     }
     if (j.body_a >= 0) ws->rigid_corrected[j.body_a] = 1;
