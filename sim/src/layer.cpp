@@ -137,6 +137,16 @@ LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& laye
     b.rest_distance_m[i] = dist;
     b.offset_m[i] = offset_m ? *offset_m : foot.offset_m;
   }
+  std::vector<uint8_t> used(b.followed_vertices.size(), 0), face_used(static_cast<size_t>(followed.rows()), 0);
+  for (const auto& cl : b.corner_local)
+    for (int32_t v : cl) used[static_cast<size_t>(v)] = 1;
+  for (size_t v = 0; v < used.size(); ++v) {
+    if (!used[v]) continue;
+    b.used_vertices.push_back(static_cast<int32_t>(v));
+    for (int32_t s = b.vertex_face_offset[v]; s < b.vertex_face_offset[v + 1]; ++s) face_used[b.vertex_face[s]] = 1;
+  }
+  for (size_t f = 0; f < face_used.size(); ++f)
+    if (face_used[f]) b.used_faces.push_back(static_cast<int32_t>(f));
   return b;
 }
 

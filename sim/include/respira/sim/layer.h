@@ -46,6 +46,12 @@ struct LayerBinding {
   // vertex_face_offset[v+1]), ascending (fixed summation order).
   std::vector<int32_t> vertex_face_offset;
   std::vector<int32_t> vertex_face;
+  // The followed vertices that some node's triangle uses (local indices,
+  // ascending) and the faces incident to them (ascending): the only normals
+  // PlaceLayer needs. (The skin binds to the outer side of the ribs, the
+  // lungs to the inner side: about half of each rib's faces.) Empty: all.
+  std::vector<int32_t> used_vertices;
+  std::vector<int32_t> used_faces;
 
   size_t size() const { return nodes.size(); }
 };
@@ -78,7 +84,9 @@ struct LayerScratch {
 
 // Unit area-weighted vertex normals of the followed surface at positions x
 // (3 by #elements) into scratch->vertex_normal (column v for
-// followed_vertices[v]). Deterministic for any thread count.
+// followed_vertices[v]; only the used_vertices when the binding lists them,
+// the other columns are left as they are). Deterministic for any thread
+// count.
 template <typename T>
 void FollowedVertexNormals(const Matrix3X<T>& x, const LayerBinding& b, LayerScratch<T>* scratch,
                            const ParallelOptions& par = ParallelOptions{});
@@ -102,17 +110,22 @@ void FollowedVertexNormals(const Matrix3X<T>& x, const LayerBinding& b, LayerScr
   const auto& V = b.followed_vertices;
   const int nf = static_cast<int>(L.rows());
   const int nv = static_cast<int>(V.size());
-  if (scratch->face_normal.cols() != nf) scratch->face_normal.resize(3, nf);
-  if (scratch->vertex_normal.cols() != nv) scratch->vertex_normal.resize(3, nv);
+  if (scratch->face_normal.cols() != nf) scratch->face_normal.setZero(3, nf);
+  if (scratch->vertex_normal.cols() != nv) scratch->vertex_normal.setZero(3, nv);
   Matrix3X<T>& fn = scratch->face_normal;
   Matrix3X<T>& vn = scratch->vertex_normal;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-  for (int f = 0; f < nf; ++f) {
+  const bool subset = !b.used_faces.empty();
+  const int faces = subset ? static_cast<int>(b.used_faces.size()) : nf;
+  const int vertices = subset ? static_cast<int>(b.used_vertices.size()) : nv;
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (faces >= par.min_items)
+  for (int k = 0; k < faces; ++k) {
+    const int f = subset ? b.used_faces[k] : k;
     const Vec3<T> a = x.col(V[L(f, 0)]), bb = x.col(V[L(f, 1)]), c = x.col(V[L(f, 2)]);
     fn.col(f) = (bb - a).cross(c - a);
   }
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
-  for (int v = 0; v < nv; ++v) {
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (vertices >= par.min_items)
+  for (int k = 0; k < vertices; ++k) {
+    const int v = subset ? b.used_vertices[k] : k;
     Vec3<T> n = Vec3<T>::Zero();
     for (int32_t s = b.vertex_face_offset[v]; s < b.vertex_face_offset[v + 1]; ++s) n += fn.col(b.vertex_face[s]);
     vn.col(v) = contact_internal::Normalized<T>(n);
