@@ -71,6 +71,6 @@ void BM_TrunkStep(benchmark::State& state) {
 
 }  // namespace
 
-// Fixed iteration count: a few hundred steps from rest into the contraction.
-BENCHMARK(BM_TrunkStep)->Arg(10)->Arg(20)->Iterations(400)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Fixed iteration count: 1000 steps from rest into the contraction.
+BENCHMARK(BM_TrunkStep)->Arg(10)->Arg(20)->Iterations(1000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

@@ -97,20 +97,145 @@ void CageSemiAxes(const RibCage& cage, double psi, double z_m, double* A_m, doub
   *B_m = cage.B_m[n - 1];
 }
 
-void MakeDomeAbdomen(int subdivisions, double a_m, double b_m, double z_rim_m, double dome_height_m,
+namespace {
+
+Eigen::Vector3d UnitSphere(double t, double p) {
+  return Eigen::Vector3d(std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t));
+}
+
+// Polar angles of the rings in (t0, t1] ... spaced by about `spacing` along
+// the mapped meridians (mean over azimuths): count = max(1, round(L /
+// spacing)), the last one at t1.
+std::vector<double> RingAngles(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double t0,
+                               double t1, double spacing) {
+  constexpr int kFine = 512, kMeridians = 16;
+  std::vector<double> cum(kFine + 1, 0.0);
+  for (int m = 0; m < kMeridians; ++m) {
+    const double p = 2 * M_PI * (m + 0.5) / kMeridians;
+    Eigen::Vector3d prev = map(UnitSphere(t0, p));
+    for (int i = 1; i <= kFine; ++i) {
+      const Eigen::Vector3d q = map(UnitSphere(t0 + (t1 - t0) * i / kFine, p));
+      cum[i] += (q - prev).norm() / kMeridians;
+      prev = q;
+    }
+  }
+  for (int i = 1; i <= kFine; ++i) cum[i] += cum[i - 1];
+  const int n = std::max(1, static_cast<int>(std::lround(cum[kFine] / spacing)));
+  std::vector<double> t;
+  int j = 0;
+  for (int k = 1; k <= n; ++k) {
+    const double target = cum[kFine] * k / n;
+    while (j < kFine - 1 && cum[j + 1] < target) ++j;
+    const double frac = cum[j + 1] > cum[j] ? std::clamp((target - cum[j]) / (cum[j + 1] - cum[j]), 0.0, 1.0) : 0.0;
+    t.push_back(k == n ? t1 : t0 + (t1 - t0) * (j + frac) / kFine);
+  }
+  return t;
+}
+
+// One ring at polar angle t: points at equal mapped arc length, about
+// edge apart (at least 3), starting at azimuth 0; *fraction = arc-length
+// fraction of each point in [0, 1).
+std::vector<Eigen::Vector3d> Ring(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double t,
+                                  double edge, std::vector<double>* fraction) {
+  constexpr int kFine = 720;
+  std::vector<Eigen::Vector3d> fine(kFine + 1);
+  std::vector<double> cum(kFine + 1, 0.0);
+  for (int i = 0; i <= kFine; ++i) {
+    fine[i] = map(UnitSphere(t, 2 * M_PI * i / kFine));
+    if (i > 0) cum[i] = cum[i - 1] + (fine[i] - fine[i - 1]).norm();
+  }
+  const int n = std::max(3, static_cast<int>(std::lround(cum[kFine] / edge)));
+  std::vector<Eigen::Vector3d> pts;
+  fraction->clear();
+  int j = 0;
+  for (int k = 0; k < n; ++k) {
+    const double target = cum[kFine] * k / n;
+    while (j < kFine - 1 && cum[j + 1] < target) ++j;
+    const double frac = cum[j + 1] > cum[j] ? std::clamp((target - cum[j]) / (cum[j + 1] - cum[j]), 0.0, 1.0) : 0.0;
+    pts.push_back(map(UnitSphere(t, 2 * M_PI * (j + frac) / kFine)));
+    fraction->push_back(static_cast<double>(k) / n);
+  }
+  return pts;
+}
+
+}  // namespace
+
+void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double edge_m,
+                           Eigen::MatrixX3d* V, MatrixX3i* F, std::vector<double>* polar_angle_rad) {
+  const double spacing = edge_m * std::sqrt(3.0) / 2;
+  // Ring latitudes: the north half ends on the equator; the south half's
+  // last "ring" is the south pole.
+  std::vector<double> t = RingAngles(map, 0.0, M_PI / 2, spacing);
+  const std::vector<double> south = RingAngles(map, M_PI / 2, M_PI, spacing);
+  t.insert(t.end(), south.begin(), south.end() - 1);
+  std::vector<Eigen::Vector3d> pts{map(UnitSphere(0.0, 0.0))};
+  std::vector<double> angle{0.0};
+  // Rings as (first vertex, count, fractions); the poles have one vertex.
+  struct RingIndex {
+    int first, n;
+    std::vector<double> u;
+  };
+  std::vector<RingIndex> rings{{0, 1, {0.0}}};
+  for (double tk : t) {
+    std::vector<double> u;
+    const std::vector<Eigen::Vector3d> ring = Ring(map, tk, edge_m, &u);
+    rings.push_back({static_cast<int>(pts.size()), static_cast<int>(ring.size()), u});
+    pts.insert(pts.end(), ring.begin(), ring.end());
+    angle.insert(angle.end(), ring.size(), tk);
+  }
+  rings.push_back({static_cast<int>(pts.size()), 1, {0.0}});
+  pts.push_back(map(UnitSphere(M_PI, 0.0)));
+  angle.push_back(M_PI);
+  std::vector<Eigen::Vector3i> tris;
+  for (size_t r = 0; r + 1 < rings.size(); ++r) {
+    const RingIndex& A = rings[r];  // nearer the north pole
+    const RingIndex& B = rings[r + 1];
+    auto a = [&](int i) { return A.first + i % A.n; };
+    auto b = [&](int j) { return B.first + j % B.n; };
+    if (A.n == 1) {
+      for (int j = 0; j < B.n; ++j) tris.emplace_back(a(0), b(j + 1), b(j));
+      continue;
+    }
+    if (B.n == 1) {
+      for (int i = 0; i < A.n; ++i) tris.emplace_back(a(i), a(i + 1), b(0));
+      continue;
+    }
+    // Zip: advance on the ring whose next point comes first in arc-length
+    // fraction (ties: A), so every triangle spans neighbouring fractions.
+    int i = 0, j = 0;
+    while (i < A.n || j < B.n) {
+      const double ua = i + 1 < A.n ? A.u[i + 1] : 1.0;
+      const double ub = j + 1 < B.n ? B.u[j + 1] : 1.0;
+      if (i < A.n && (j >= B.n || ua <= ub)) {
+        tris.emplace_back(a(i), a(i + 1), b(j));
+        ++i;
+      } else {
+        tris.emplace_back(a(i), b(j + 1), b(j));
+        ++j;
+      }
+    }
+  }
+  V->resize(static_cast<Eigen::Index>(pts.size()), 3);
+  for (size_t k = 0; k < pts.size(); ++k) V->row(static_cast<Eigen::Index>(k)) = pts[k].transpose();
+  F->resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (size_t k = 0; k < tris.size(); ++k) F->row(static_cast<Eigen::Index>(k)) = tris[k].transpose();
+  if (MeshVolume(*V, *F) < 0)
+    for (Eigen::Index f = 0; f < F->rows(); ++f) std::swap((*F)(f, 1), (*F)(f, 2));
+  if (polar_angle_rad) *polar_angle_rad = angle;
+}
+
+void MakeDomeAbdomen(double edge_m, double a_m, double b_m, double z_rim_m, double dome_height_m,
                      double abdomen_depth_m, Eigen::MatrixX3d* V, MatrixX3i* F_dome, MatrixX3i* F_abdomen) {
+  auto map = [&](const Eigen::Vector3d& u) {
+    return Eigen::Vector3d(a_m * u.x(), b_m * u.y(), z_rim_m + (u.z() >= 0 ? dome_height_m : abdomen_depth_m) * u.z());
+  };
   MatrixX3i F;
-  MakeIcosphere(subdivisions, 1.0, Eigen::Vector3d::Zero(), V, &F);
+  std::vector<double> t;
+  MakeMappedSphereRings(map, edge_m, V, &F, &t);
   std::vector<int> dome, abdomen;
   for (int f = 0; f < F.rows(); ++f) {
-    const double zc = (V->coeff(F(f, 0), 2) + V->coeff(F(f, 1), 2) + V->coeff(F(f, 2), 2)) / 3;
-    (zc >= 0 ? dome : abdomen).push_back(f);
-  }
-  for (int i = 0; i < V->rows(); ++i) {
-    const double z = (*V)(i, 2);
-    (*V)(i, 0) *= a_m;
-    (*V)(i, 1) *= b_m;
-    (*V)(i, 2) = z_rim_m + (z >= 0 ? dome_height_m : abdomen_depth_m) * z;
+    const double t_max = std::max({t[F(f, 0)], t[F(f, 1)], t[F(f, 2)]});
+    (t_max <= M_PI / 2 ? dome : abdomen).push_back(f);
   }
   F_dome->resize(static_cast<int>(dome.size()), 3);
   F_abdomen->resize(static_cast<int>(abdomen.size()), 3);
@@ -118,22 +243,19 @@ void MakeDomeAbdomen(int subdivisions, double a_m, double b_m, double z_rim_m, d
   for (size_t k = 0; k < abdomen.size(); ++k) F_abdomen->row(k) = F.row(abdomen[k]);
 }
 
-void MakeLungSurface(int subdivisions, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
+void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
                      double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
                      MatrixX3i* F) {
-  MakeIcosphere(subdivisions, 1.0, Eigen::Vector3d::Zero(), V, F);
-  for (int i = 0; i < V->rows(); ++i) {
-    const double x = (*V)(i, 0), y = (*V)(i, 1), z = (*V)(i, 2);
+  auto map = [&](const Eigen::Vector3d& u) {
+    const double x = u.x(), y = u.y(), z = u.z();
     const double base = z_rim_m + gap_m + dome_height_m * std::sqrt(std::max(0.0, 1 - x * x - y * y));
-    if (z < 0) {
-      (*V).row(i) << a_m * x, b_m * y, base + wall_m * (1 + z);
-    } else {
-      const double zz = base + wall_m + lung_height_m * std::sqrt(z);
-      double A, B;
-      CageSemiAxes(cage, std::atan2(y, std::abs(x)), zz, &A, &B);
-      (*V).row(i) << std::min(a_m, A - inset_m) * x, std::min(b_m, B - inset_m) * y, zz;
-    }
-  }
+    if (z < 0) return Eigen::Vector3d(a_m * x, b_m * y, base + wall_m * (1 + z));
+    const double zz = base + wall_m + lung_height_m * std::sqrt(z);
+    double A, B;
+    CageSemiAxes(cage, std::atan2(y, std::abs(x)), zz, &A, &B);
+    return Eigen::Vector3d(std::min(a_m, A - inset_m) * x, std::min(b_m, B - inset_m) * y, zz);
+  };
+  MakeMappedSphereRings(map, edge_m, V, F);
 }
 
 void MakeSkinSurface(double a_m, double b_m, double z_rim_m, double abdomen_depth_m, double z_top_m, double blend_m,

@@ -49,7 +49,7 @@ TEST(TrunkShapes, RibCentreLineRunsFromSpineToSternumSlopingDown) {
 TEST(TrunkShapes, DomeAndAbdomenCloseOneSurfaceSharingTheRim) {
   Eigen::MatrixX3d V;
   MatrixX3i Fd, Fa;
-  respira::sim::MakeDomeAbdomen(3, 0.14, 0.09, 0.0, 0.07, 0.27, &V, &Fd, &Fa);
+  respira::sim::MakeDomeAbdomen(0.02, 0.14, 0.09, 0.0, 0.07, 0.27, &V, &Fd, &Fa);
   MatrixX3i F(Fd.rows() + Fa.rows(), 3);
   F << Fd, Fa;
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
@@ -72,6 +72,50 @@ TEST(TrunkShapes, DomeAndAbdomenCloseOneSurfaceSharingTheRim) {
   EXPECT_FALSE(rim_d.empty());
   EXPECT_EQ(rim_d, rim_a);
   EXPECT_EQ(Vd.rows() + Va.rows() - static_cast<int>(rim_d.size()), V.rows());
+  for (int v : rim_d) EXPECT_NEAR(V(v, 2), 0.0, 1e-15);  // the rim is the equator ring, z = z_rim
+  // Mean edge near the request on both parts (the mapped icosphere this
+  // replaced had a 3.9 mm dome and a 6.7 mm abdomen for 10 mm).
+  EXPECT_NEAR(respira::sim::MeanEdgeLength(Vd, Fd2) / 0.02, 1.0, 0.1);
+  EXPECT_NEAR(respira::sim::MeanEdgeLength(Va, Fa2) / 0.02, 1.0, 0.1);
+}
+
+// Triangle quality of a ring mesh: the smallest angle (rad) of all faces.
+double SmallestAngle(const Eigen::MatrixX3d& V, const MatrixX3i& F) {
+  double smallest = M_PI;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d a = V.row(F(f, k)), b = V.row(F(f, (k + 1) % 3)), c = V.row(F(f, (k + 2) % 3));
+      smallest = std::min(smallest, std::acos(std::clamp((b - a).normalized().dot((c - a).normalized()), -1.0, 1.0)));
+    }
+  return smallest;
+}
+
+TEST(TrunkShapes, MappedSphereRingsMeshTheUnitSphereEvenly) {
+  Eigen::MatrixX3d V;
+  MatrixX3i F;
+  std::vector<double> t;
+  const auto identity = [](const Eigen::Vector3d& u) { return u; };
+  respira::sim::MakeMappedSphereRings(identity, 0.1, &V, &F, &t);
+  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+  EXPECT_TRUE(topo.closed);
+  EXPECT_TRUE(topo.oriented);
+  EXPECT_EQ(topo.degenerate_triangles, 0);
+  // Inscribed polyhedron of a unit sphere with 0.1 edges: volume just below
+  // 4/3 pi (chord error ~ edge^2 / 8 relative per face).
+  EXPECT_LT(respira::sim::MeshVolume(V, F), 4.0 / 3 * M_PI);
+  EXPECT_GT(respira::sim::MeshVolume(V, F), 0.98 * 4.0 / 3 * M_PI);
+  EXPECT_NEAR(respira::sim::MeanEdgeLength(V, F) / 0.1, 1.0, 0.08);
+  // No sliver anywhere (the worst angles are at the zips of rings whose counts differ).
+  EXPECT_GT(SmallestAngle(V, F), 20.0 * M_PI / 180);  // measured 24.8 degrees
+  ASSERT_EQ(t.size(), static_cast<size_t>(V.rows()));
+  for (int i = 0; i < V.rows(); ++i) {
+    EXPECT_NEAR(V.row(i).norm(), 1.0, 1e-12);
+    EXPECT_NEAR(std::acos(std::clamp(V(i, 2), -1.0, 1.0)), t[i], 1e-7);
+  }
+  // One ring on the equator.
+  int equator = 0;
+  for (double ti : t) equator += std::abs(ti - M_PI / 2) < 1e-15;
+  EXPECT_NEAR(equator, 2 * M_PI / 0.1, 1.0);
 }
 
 TEST(TrunkShapes, CageSemiAxesInterpolatesBetweenRibs) {
@@ -92,7 +136,7 @@ TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
   respira::sim::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
   Eigen::MatrixX3d V;
   MatrixX3i F;
-  respira::sim::MakeLungSurface(3, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
+  respira::sim::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
   EXPECT_EQ(topo.boundary_edges, 0);
   EXPECT_TRUE(topo.oriented);
@@ -118,8 +162,8 @@ TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
 TEST(TrunkShapes, MeanEdgeAndDeterminism) {
   Eigen::MatrixX3d V1, V2;
   MatrixX3i Fd1, Fa1, Fd2, Fa2;
-  respira::sim::MakeDomeAbdomen(2, 0.14, 0.09, 0.0, 0.07, 0.27, &V1, &Fd1, &Fa1);
-  respira::sim::MakeDomeAbdomen(2, 0.14, 0.09, 0.0, 0.07, 0.27, &V2, &Fd2, &Fa2);
+  respira::sim::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V1, &Fd1, &Fa1);
+  respira::sim::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V2, &Fd2, &Fa2);
   EXPECT_EQ(V1, V2);
   EXPECT_EQ(Fd1, Fd2);
   Eigen::MatrixX3d V(3, 3);

@@ -43,13 +43,20 @@ std::string ValidIcosphereNodes();
 Json WriteMeshPly(const std::string& dir, const std::string& name, const Eigen::MatrixX3d& V,
                   const sim::MatrixX3i& F);
 
-// The smallest subdivision level (1..7) for which make(level), the mean edge
-// (m) of the surface built at that level, is <= target_m (7 if none).
+// Meshes with make(edge_m), which builds a surface for a requested edge
+// length (m) and returns its mean edge (m), so that the mean edge is at most
+// target_m: tries target_m, then shrinks the request by the measured excess
+// (up to 4 times). Returns the last request; the mesh is the last one built.
 template <typename Make>
-int LevelForMeanEdge(double target_m, Make make) {
-  for (int level = 1; level < 7; ++level)
-    if (make(level) <= target_m) return level;
-  return 7;
+double MeshWithMeanEdgeAtMost(double target_m, Make make) {
+  double request = target_m;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    const double mean = make(request);
+    if (mean <= target_m) return request;
+    request *= 0.995 * target_m / mean;
+  }
+  make(request);
+  return request;
 }
 
 // The phantoms, one file each.

@@ -192,18 +192,14 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   // Diaphragm + abdomen.
   const double a_d = A[N - 1] - 0.02, b_d = B[N - 1] - 0.02;
   const double abd_depth = -z_pelvis;
-  auto cavity_edge = [&](int level) {
-    Eigen::MatrixX3d V;
-    sim::MatrixX3i Fd, Fa;
-    sim::MakeDomeAbdomen(level, a_d, b_d, 0.0, dome_h, abd_depth, &V, &Fd, &Fa);
-    sim::MatrixX3i F(Fd.rows() + Fa.rows(), 3);
-    F << Fd, Fa;
-    return sim::MeanEdgeLength(V, F);
-  };
-  const int cavity_level = LevelForMeanEdge(a.mean_edge_m, cavity_edge);
   Eigen::MatrixX3d Vc;
   sim::MatrixX3i Fd, Fa;
-  sim::MakeDomeAbdomen(cavity_level, a_d, b_d, 0.0, dome_h, abd_depth, &Vc, &Fd, &Fa);
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    sim::MakeDomeAbdomen(edge_m, a_d, b_d, 0.0, dome_h, abd_depth, &Vc, &Fd, &Fa);
+    sim::MatrixX3i F(Fd.rows() + Fa.rows(), 3);
+    F << Fd, Fa;
+    return sim::MeanEdgeLength(Vc, F);
+  });
   Eigen::MatrixX3d Vd, Va;
   sim::MatrixX3i Fd2, Fa2;
   std::vector<int> orig_d, orig_a;
@@ -282,18 +278,12 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   const sim::RibCage cage{A, B, zp, drop};
   const double lung_gap = 0.005, lung_wall = 0.02, lung_inset = 0.5 * rib_w + 0.006;
   const double lung_height = z_top - dome_h - lung_gap - lung_wall - 0.01;
-  auto lungs = [&](int level, Eigen::MatrixX3d* V, sim::MatrixX3i* F) {
-    sim::MakeLungSurface(level, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset, V, F);
-  };
-  const int lung_level = LevelForMeanEdge(a.mean_edge_m, [&](int level) {
-    Eigen::MatrixX3d V;
-    sim::MatrixX3i F;
-    lungs(level, &V, &F);
-    return sim::MeanEdgeLength(V, F);
-  });
   Eigen::MatrixX3d Vl;
   sim::MatrixX3i Fl;
-  lungs(lung_level, &Vl, &Fl);
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    sim::MakeLungSurface(edge_m, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset, &Vl, &Fl);
+    return sim::MeanEdgeLength(Vl, Fl);
+  });
   Json lung_follows = rib_names;
   lung_follows.push_back("diaphragm");
   regions.push_back(O{{"name", "lungs"}, {"kind", "layer"}, {"mesh", WriteMeshPly(a.out, "lungs", Vl, Fl)},
@@ -357,14 +347,16 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   // nodes although they move as rigid bodies).
   double time_step_s = a.time_step_s;
   if (!(time_step_s > 0))
-    time_step_s = std::min(1e-3, 2 * StableTimeStep(scene, a.out)) / std::pow(4.0, std::max(0, cavity_level - 4));
+    time_step_s = std::min(1e-3, 2 * StableTimeStep(scene, a.out));
   WritePhantomScene(scene, a.out, time_step_s);
-  std::printf("trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; level %d), %d rigid nodes, "
-              "lungs %lld nodes (level %d), skin %lld nodes\n",
+  sim::MatrixX3i Fc(Fd.rows() + Fa.rows(), 3);
+  Fc << Fd, Fa;
+  std::printf("trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; mean edge %.2f mm), %d rigid "
+              "nodes, lungs %lld nodes (mean edge %.2f mm), skin %lld nodes (mean edge %.2f mm)\n",
               N, static_cast<long long>(Vc.rows()), static_cast<long long>(Vd.rows()),
-              static_cast<long long>(Va.rows()), cavity_level, rigid_nodes, static_cast<long long>(Vl.rows()),
-              lung_level,
-              static_cast<long long>(Vs.rows()));
+              static_cast<long long>(Va.rows()), 1e3 * sim::MeanEdgeLength(Vc, Fc), rigid_nodes,
+              static_cast<long long>(Vl.rows()), 1e3 * sim::MeanEdgeLength(Vl, Fl),
+              static_cast<long long>(Vs.rows()), 1e3 * sim::MeanEdgeLength(Vs, Fs));
   return 0;
 }
 }  // namespace

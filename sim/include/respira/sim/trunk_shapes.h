@@ -3,6 +3,7 @@
 // `respira phantom trunk` and tests. Pure, deterministic functions.
 // V: #V by 3 positions (m, RAS: x right, y anterior, z superior),
 // F: #F by 3 corner indices, counter-clockwise seen from outside.
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -45,24 +46,42 @@ struct RibCage {
 // Precondition: at least one rib, z_posterior_m decreasing.
 void CageSemiAxes(const RibCage& cage, double psi, double z_m, double* A_m, double* B_m);
 
-// The diaphragm + abdomen closed surface: the unit icosphere of
-// `subdivisions` mapped by (x, y, z) -> (a x, b y, z_rim + h z) for z >= 0
-// (the dome, apex at z_rim + h) and (a x, b y, z_rim + d z) for z < 0 (the
-// abdomen, bottom at z_rim - d). Faces whose corner mean z is >= 0 go to
-// *F_dome, the others to *F_abdomen; both index the same *V, and the seam
-// vertices are shared. Preconditions: subdivisions >= 1, a, b, h, d > 0.
-void MakeDomeAbdomen(int subdivisions, double a_m, double b_m, double z_rim_m, double dome_height_m,
+// A closed surface meshed by rings of latitude of the unit sphere, then
+// mapped: vertex = map(u) with u = (sin t cos p, sin t sin p, cos t), t the
+// polar angle (0 at +z), p the azimuth. The rings are spaced along the
+// mapped meridians (their length averaged over 16 azimuths) so that the
+// spacing is about edge_m sqrt(3) / 2, a ring always lies on the equator
+// t = pi / 2 (a seam such as the diaphragm's rim), each ring has about
+// (mapped circumference / edge_m) vertices (at least 3) at equal mapped arc
+// length, and consecutive rings are zipped by arc-length fraction, so the
+// triangles are close to equilateral with a mean edge near edge_m wherever
+// the map is smooth (unlike a mapped icosphere, whose density follows the
+// sphere and not the mapped surface). The poles are single vertices.
+// Faces are counter-clockwise outward (checked by the signed volume).
+// *polar_angle_rad (optional): t of each vertex, e.g. to split the surface
+// at the equator. Preconditions: edge_m > 0, map smooth and injective.
+void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double edge_m,
+                           Eigen::MatrixX3d* V, MatrixX3i* F, std::vector<double>* polar_angle_rad = nullptr);
+
+// The diaphragm + abdomen closed surface, MakeMappedSphereRings of
+// (x, y, z) -> (a x, b y, z_rim + h z) for z >= 0 (the dome, apex at
+// z_rim + h) and (a x, b y, z_rim + d z) for z < 0 (the abdomen, bottom at
+// z_rim - d), mean edge about edge_m. Faces above the equator ring (the rim,
+// z = z_rim) go to *F_dome, the others to *F_abdomen; both index the same
+// *V, and the rim vertices are shared. Preconditions: edge_m, a, b, h, d > 0.
+void MakeDomeAbdomen(double edge_m, double a_m, double b_m, double z_rim_m, double dome_height_m,
                      double abdomen_depth_m, Eigen::MatrixX3d* V, MatrixX3i* F_dome, MatrixX3i* F_abdomen);
 
-// The lungs as one closed surface above the dome, inside the cage: with the
-// unit icosphere point (x, y, z), r^2 = x^2 + y^2, psi = atan2(y, |x|) and
-// base(r) = z_rim + gap + h sqrt(max(0, 1 - r^2)) (the dome raised by gap),
+// The lungs as one closed surface above the dome, inside the cage,
+// MakeMappedSphereRings of this map of the unit sphere point (x, y, z), with
+// r^2 = x^2 + y^2, psi = atan2(y, |x|) and
+// base(r) = z_rim + gap + h sqrt(max(0, 1 - r^2)) (the dome raised by gap):
 // the lower hemisphere maps to (a x, b y, base(r) + wall (1 + z)) and the
 // upper one to (sx x, sy y, z') with z' = base(r) + wall + lung_height sqrt(z),
 // sx = min(a, A - inset), sy = min(b, B - inset), (A, B) = CageSemiAxes(cage,
 // psi, z'): the lungs follow the dome from above and the ribs from inside.
-// Preconditions: subdivisions >= 1, a, b, h, lung_height > 0, wall >= 0.
-void MakeLungSurface(int subdivisions, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
+// Preconditions: edge_m, a, b, h, lung_height > 0, wall >= 0.
+void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
                      double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
                      MatrixX3i* F);
 
