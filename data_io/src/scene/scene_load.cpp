@@ -10,8 +10,10 @@
 #include "respira/data_io/scene.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "respira/data_io/atomic_file.h"
@@ -550,8 +552,32 @@ class SceneParser {
         sim::PiecewiseLinear factor = sim::PiecewiseLinear::Constant();
         if (auto e = l.Optional("events")) factor = ParseEvents(*e);
         builder_.AddPressureLoad(name, regions_[r].name, p, factor);
+      } else if (type == "laf") {
+        // Linear Actuator Forces F = -k (x - x_target) to fixed targets: each
+        // selected element's rest position, or one given point.
+        l.Keys({"type", "name", "elements", "k_N_per_m", "total_k_N_per_m", "target_m"});
+        const std::string name = ItemName(l, "load", i, &load_ptr_);
+        const std::vector<sim::Index> elements = ParseSelection(l.Required("elements"));
+        if (l.Has("k_N_per_m") == l.Has("total_k_N_per_m"))
+          l.Fail("give exactly one of \"k_N_per_m\" (each element) and \"total_k_N_per_m\" (shared equally)");
+        double k = 0;
+        if (auto kn = l.Optional("k_N_per_m")) k = kn->Number();
+        if (auto kn = l.Optional("total_k_N_per_m")) k = kn->Number() / static_cast<double>(elements.size());
+        if (!(k >= 0) || !std::isfinite(k))
+          l.Child(l.Has("k_N_per_m") ? "k_N_per_m" : "total_k_N_per_m").Fail("must be finite and >= 0 (N/m)");
+        std::optional<Eigen::Vector3d> target;
+        if (auto tn = l.Optional("target_m")) target = tn->Vector3();
+        for (sim::Index e : elements) {
+          sim::LinearActuator<double> a;
+          a.name = name;
+          a.element = e;
+          a.k_N_per_m = k;
+          a.target_kind = sim::LinearActuator<double>::TargetKind::kFixedPoint;
+          a.target_point_m = target ? *target : builder_.Position(e);
+          builder_.AddActuator(std::move(a));
+        }
       } else {
-        l.Child("type").Fail("unknown load type \"" + type + "\" (expected local_force or pressure)");
+        l.Child("type").Fail("unknown load type \"" + type + "\" (expected local_force, pressure or laf)");
       }
     }
   }

@@ -346,7 +346,7 @@ TEST_F(SceneTest, BadEventsAndSelections) {
                          "\"total_force_N\" (shared equally)");
   Json type = scene_;
   type["loads"][2]["type"] = "wind";
-  EXPECT_EQ(Error(type), "scene.json: /loads/2/type: unknown load type \"wind\" (expected local_force or pressure)");
+  EXPECT_EQ(Error(type), "scene.json: /loads/2/type: unknown load type \"wind\" (expected local_force, pressure or laf)");
   Json vec = scene_;
   vec["environment"]["gravity_m_per_s2"] = {0, -9.81};
   EXPECT_EQ(Error(vec), "scene.json: /environment/gravity_m_per_s2: expected an array of 3 numbers, got 2 element(s)");
@@ -378,6 +378,65 @@ TEST(SceneLoad, MissingSceneFile) {
   } catch (const IoError& e) {
     EXPECT_STREQ(e.what(), "/nonexistent/dir/scene.json: no such file");
   }
+}
+
+}  // namespace
+}  // namespace respira::data_io
+
+namespace respira::data_io {
+namespace {
+
+// A `laf` load: one LAF per selected element towards its rest position (or
+// target_m), k per element or shared; on a lone plate node (the other three
+// fixed) it gives the analytic oscillator x(t) = x0 cos(sqrt(k/m) t).
+TEST(SceneLaf, BuildsOneActuatorPerElementTowardsItsRestPosition) {
+  const char* text = R"({
+    "format": "respira-scene", "version": 1,
+    "simulation": {"time_step_s": 1e-5, "duration_s": 0.01},
+    "regions": [{"name": "plate", "mesh": {"vertices": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]],
+                                            "triangles": [[0,1,2],[0,2,3]], "units": "m"},
+                 "mass_kg": 0.4, "k_elasticity_N_per_m": 0}],
+    "loads": [{"type": "laf", "name": "tone", "elements": {"region": "plate"}, "total_k_N_per_m": 40},
+              {"type": "laf", "name": "pull", "elements": {"region": "plate", "vertices": [2]},
+               "k_N_per_m": 0, "target_m": [1, 1, 1]}],
+    "constraints": [{"type": "fixed", "elements": {"region": "plate", "vertices": [0, 1, 3]}}]
+  })";
+  Scene s = ParseScene(text, "scene.json", "");
+  ASSERT_EQ(s.model.actuators.size(), 5u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(s.model.actuators[i].name, "tone");
+    EXPECT_DOUBLE_EQ(s.model.actuators[i].k_N_per_m, 10.0);  // 40 shared by 4
+    EXPECT_EQ(s.model.actuators[i].target_point_m, s.model.x.col(s.model.actuators[i].element));
+  }
+  EXPECT_EQ(s.model.actuators[4].target_point_m, Eigen::Vector3d(1, 1, 1));
+  // Displace node 2 by 1 mm along z and let it swing: k = 10 N/m, m its
+  // lumped share of the plate (a third of its two triangles' area: 0.4/3 kg).
+  const sim::Index e = s.model.regions[0].elements[2];
+  EXPECT_NEAR(s.model.mass_kg[e], 0.4 / 3, 1e-15);
+  s.model.x(2, e) += 1e-3;
+  s.options.integrator = sim::IntegratorType::kVelocityVerlet;
+  sim::Simulator<double> simulator(&s.model, s.options);
+  const double omega = std::sqrt(10.0 / s.model.mass_kg[e]);
+  for (int step = 0; step < 1000; ++step) ASSERT_TRUE(simulator.Step());
+  EXPECT_NEAR(s.model.x(2, e), 1e-3 * std::cos(omega * 0.01), 1e-8);
+}
+
+TEST(SceneLaf, BadStiffnessNamesTheField) {
+  const std::string head = R"({"format": "respira-scene", "version": 1, "simulation": {"time_step_s": 1e-3, "duration_s": 0.01},
+    "regions": [{"name": "p", "mesh": {"vertices": [[0,0,0],[1,0,0],[0,1,0]], "triangles": [[0,1,2]], "units": "m"},
+                 "mass_kg": 1, "k_elasticity_N_per_m": 0}], "loads": [)";
+  auto error = [&](const std::string& load) {
+    try {
+      ParseScene(head + load + "]}", "scene.json", "");
+    } catch (const IoError& err) {
+      return std::string(err.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "p"}, "k_N_per_m": -1})").find("/loads/0/k_N_per_m"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "p"}})").find("exactly one of"), std::string::npos);
+  EXPECT_NE(error(R"({"type": "spring", "elements": {"region": "p"}})").find("or laf"), std::string::npos);
 }
 
 }  // namespace
