@@ -158,37 +158,22 @@ std::vector<Eigen::Vector3d> Ring(const std::function<Eigen::Vector3d(const Eige
   return pts;
 }
 
-}  // namespace
+// A ring of vertices first .. first + n - 1 with their arc-length
+// fractions u in [0, 1), ascending from 0; a pole has n = 1.
+struct RingIndex {
+  int first, n;
+  std::vector<double> u;
+};
 
-void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double edge_m,
-                           Eigen::MatrixX3d* V, MatrixX3i* F, std::vector<double>* polar_angle_rad) {
-  const double spacing = edge_m * std::sqrt(3.0) / 2;
-  // Ring latitudes: the north half ends on the equator; the south half's
-  // last "ring" is the south pole.
-  std::vector<double> t = RingAngles(map, 0.0, M_PI / 2, spacing);
-  const std::vector<double> south = RingAngles(map, M_PI / 2, M_PI, spacing);
-  t.insert(t.end(), south.begin(), south.end() - 1);
-  std::vector<Eigen::Vector3d> pts{map(UnitSphere(0.0, 0.0))};
-  std::vector<double> angle{0.0};
-  // Rings as (first vertex, count, fractions); the poles have one vertex.
-  struct RingIndex {
-    int first, n;
-    std::vector<double> u;
-  };
-  std::vector<RingIndex> rings{{0, 1, {0.0}}};
-  for (double tk : t) {
-    std::vector<double> u;
-    const std::vector<Eigen::Vector3d> ring = Ring(map, tk, edge_m, &u);
-    rings.push_back({static_cast<int>(pts.size()), static_cast<int>(ring.size()), u});
-    pts.insert(pts.end(), ring.begin(), ring.end());
-    angle.insert(angle.end(), ring.size(), tk);
-  }
-  rings.push_back({static_cast<int>(pts.size()), 1, {0.0}});
-  pts.push_back(map(UnitSphere(M_PI, 0.0)));
-  angle.push_back(M_PI);
+// Triangles between consecutive rings (rings[r] nearer the start, e.g. the
+// north pole), all with the same orientation: a fan where a ring is a pole,
+// else a zip that advances on the ring whose next point comes first in
+// arc-length fraction (ties: the first ring), so every triangle spans
+// neighbouring fractions even when the counts differ.
+std::vector<Eigen::Vector3i> ZipRings(const std::vector<RingIndex>& rings) {
   std::vector<Eigen::Vector3i> tris;
   for (size_t r = 0; r + 1 < rings.size(); ++r) {
-    const RingIndex& A = rings[r];  // nearer the north pole
+    const RingIndex& A = rings[r];
     const RingIndex& B = rings[r + 1];
     auto a = [&](int i) { return A.first + i % A.n; };
     auto b = [&](int j) { return B.first + j % B.n; };
@@ -200,8 +185,6 @@ void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vect
       for (int i = 0; i < A.n; ++i) tris.emplace_back(a(i), a(i + 1), b(0));
       continue;
     }
-    // Zip: advance on the ring whose next point comes first in arc-length
-    // fraction (ties: A), so every triangle spans neighbouring fractions.
     int i = 0, j = 0;
     while (i < A.n || j < B.n) {
       const double ua = i + 1 < A.n ? A.u[i + 1] : 1.0;
@@ -215,6 +198,33 @@ void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vect
       }
     }
   }
+  return tris;
+}
+
+}  // namespace
+
+void MakeMappedSphereRings(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map, double edge_m,
+                           Eigen::MatrixX3d* V, MatrixX3i* F, std::vector<double>* polar_angle_rad) {
+  const double spacing = edge_m * std::sqrt(3.0) / 2;
+  // Ring latitudes: the north half ends on the equator; the south half's
+  // last "ring" is the south pole.
+  std::vector<double> t = RingAngles(map, 0.0, M_PI / 2, spacing);
+  const std::vector<double> south = RingAngles(map, M_PI / 2, M_PI, spacing);
+  t.insert(t.end(), south.begin(), south.end() - 1);
+  std::vector<Eigen::Vector3d> pts{map(UnitSphere(0.0, 0.0))};
+  std::vector<double> angle{0.0};
+  std::vector<RingIndex> rings{{0, 1, {0.0}}};
+  for (double tk : t) {
+    std::vector<double> u;
+    const std::vector<Eigen::Vector3d> ring = Ring(map, tk, edge_m, &u);
+    rings.push_back({static_cast<int>(pts.size()), static_cast<int>(ring.size()), u});
+    pts.insert(pts.end(), ring.begin(), ring.end());
+    angle.insert(angle.end(), ring.size(), tk);
+  }
+  rings.push_back({static_cast<int>(pts.size()), 1, {0.0}});
+  pts.push_back(map(UnitSphere(M_PI, 0.0)));
+  angle.push_back(M_PI);
+  const std::vector<Eigen::Vector3i> tris = ZipRings(rings);
   V->resize(static_cast<Eigen::Index>(pts.size()), 3);
   for (size_t k = 0; k < pts.size(); ++k) V->row(static_cast<Eigen::Index>(k)) = pts[k].transpose();
   F->resize(static_cast<Eigen::Index>(tris.size()), 3);
@@ -261,15 +271,25 @@ void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, doub
 void MakeSkinSurface(double a_m, double b_m, double z_rim_m, double abdomen_depth_m, double z_top_m, double blend_m,
                      const RibCage& cage, double offset_m, double edge_m, Eigen::MatrixX3d* V, MatrixX3i* F) {
   const double ao = a_m + offset_m, bo = b_m + offset_m, d = abdomen_depth_m + offset_m;
-  const double perimeter = M_PI * (3 * (ao + bo) - std::sqrt((3 * ao + bo) * (ao + 3 * bo)));  // Ramanujan
-  const int n = std::max(8, 4 * static_cast<int>(std::ceil(perimeter / edge_m / 4)));
   const double quarter = M_PI / 2 * std::max(ao, d);  // rough arc length from the pole to the equator
   const int rows_abdomen = std::max(2, static_cast<int>(std::ceil(quarter / edge_m)));
   const int rows_cage = std::max(1, static_cast<int>(std::ceil((z_top_m - z_rim_m) / edge_m)));
-  std::vector<Eigen::Vector3d> pts;
-  pts.push_back(Eigen::Vector3d(0, 0, z_rim_m - d));
+  std::vector<Eigen::Vector3d> pts{Eigen::Vector3d(0, 0, z_rim_m - d)};
+  std::vector<RingIndex> rings{{0, 1, {0.0}}};
+  // A ring of points(phi) with about one vertex per edge_m of its length
+  // (at least 8), at equal steps of phi.
   auto ring = [&](auto point) {
-    for (int j = 0; j < n; ++j) pts.push_back(point(2 * M_PI * j / n));
+    constexpr int kFine = 360;
+    double length = 0;
+    for (int i = 0; i < kFine; ++i)
+      length += (point(2 * M_PI * (i + 1) / kFine) - point(2 * M_PI * i / kFine)).norm();
+    const int n = std::max(8, static_cast<int>(std::lround(length / edge_m)));
+    RingIndex r{static_cast<int>(pts.size()), n, {}};
+    for (int j = 0; j < n; ++j) {
+      pts.push_back(point(2 * M_PI * j / n));
+      r.u.push_back(static_cast<double>(j) / n);
+    }
+    rings.push_back(r);
   };
   for (int k = 1; k <= rows_abdomen; ++k) {
     const double t = M_PI - (M_PI / 2) * k / rows_abdomen;
@@ -291,16 +311,13 @@ void MakeSkinSurface(double a_m, double b_m, double z_rim_m, double abdomen_dept
   }
   V->resize(static_cast<int>(pts.size()), 3);
   for (size_t k = 0; k < pts.size(); ++k) V->row(k) = pts[k].transpose();
-  const int rings = rows_abdomen + rows_cage;
-  F->resize(n + 2 * n * (rings - 1), 3);
-  int f = 0;
-  for (int j = 0; j < n; ++j) F->row(f++) << 0, 1 + (j + 1) % n, 1 + j;
-  for (int k = 0; k + 1 < rings; ++k)
-    for (int j = 0; j < n; ++j) {
-      const int a = 1 + k * n + j, b = 1 + k * n + (j + 1) % n, c = b + n, e = a + n;
-      F->row(f++) << a, b, c;
-      F->row(f++) << a, c, e;
-    }
+  // From the bottom pole up; outward = the pole's fan facing down.
+  const std::vector<Eigen::Vector3i> tris = ZipRings(rings);
+  F->resize(static_cast<int>(tris.size()), 3);
+  for (size_t k = 0; k < tris.size(); ++k) F->row(k) = tris[k].transpose();
+  const Eigen::Vector3d a = V->row((*F)(0, 0)), b = V->row((*F)(0, 1)), c = V->row((*F)(0, 2));
+  if (((b - a).cross(c - a)).z() > 0)
+    for (Eigen::Index f = 0; f < F->rows(); ++f) std::swap((*F)(f, 1), (*F)(f, 2));
 }
 
 void ExtractSubmesh(const Eigen::MatrixX3d& V, const MatrixX3i& F_sub, Eigen::MatrixX3d* V_out, MatrixX3i* F_out,

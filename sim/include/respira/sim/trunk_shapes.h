@@ -85,9 +85,10 @@ void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, doub
                      double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
                      MatrixX3i* F);
 
-// The skin, an open surface (open at the neck) on a grid of n_around
-// columns (multiple of 4, about perimeter / edge_m) and rows spaced about
-// edge_m: from a single vertex at the bottom pole, the abdomen part
+// The skin, an open surface (open at the neck) on rings spaced about edge_m,
+// each with about (its length / edge_m) vertices (at least 8) at equal steps
+// of phi, zipped as in MakeMappedSphereRings (no slivers at the pole): from
+// a single vertex at the bottom pole, the abdomen part
 // ((a + offset) sin(t) cos(phi), (b + offset) sin(t) sin(phi),
 // z_rim + (d + offset) cos(t)), t from pi to pi/2 (MakeDomeAbdomen's abdomen
 // moved out by about offset), then the cage part at heights z from z_rim to
