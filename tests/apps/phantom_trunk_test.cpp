@@ -1,8 +1,8 @@
-// `respira phantom trunk` then `respira simulate`, end to end, on a coarse
-// trunk (mean edge 20 mm) over the contraction phase and part of the
-// relaxation: the run completes with the guard on, the abdominal compartment
-// keeps its volume, and the diaphragm's contraction shows the breathing
-// motions measured for these parameters (see the report in the commit).
+// `respira phantom trunk` then `respira simulate`, end to end: the scene has
+// the documented parts; the default trunk's breath (issue 3's inequalities:
+// dome down 10-30 mm and back within 5%, abdomen out, rib ends up,
+// compartment volume to 1e-9, tidal volume 0.3-0.8 L) with the guard on;
+// and the volume/pressure loop of a slow breath grows with the viscosity.
 #include <gtest/gtest.h>
 
 #include "apps/cli_test_util.h"
@@ -60,41 +60,92 @@ TEST_F(TrunkPhantomCli, WritesTheDocumentedParts) {
   ASSERT_EQ(scene["compartments"].size(), 1u);
   EXPECT_EQ(scene["compartments"][0]["name"], "abdomen_compartment");
   EXPECT_EQ(scene["compartments"][0]["regions"], Json::array({"diaphragm", "abdomen"}));
+  // The abdominal wall: posterior part fixed, the rest held by LAFs.
+  ASSERT_EQ(scene["loads"].size(), 1u);
+  EXPECT_EQ(scene["loads"][0]["type"], "laf");
+  EXPECT_EQ(scene["constraints"][1]["name"], "posterior_abdominal_wall");
   // Bad parameters are rejected with exit code 2.
   std::string bad;
   EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --ribs 1", &bad), 2) << bad;
   EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --posture sideways", &bad), 2) << bad;
+  bad.clear();
+  EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --wall-k-N-per-m -1", &bad), 2) << bad;
+  EXPECT_NE(bad.find("--wall-k-N-per-m"), std::string::npos) << bad;
 }
 
-TEST_F(TrunkPhantomCli, ContractionLowersTheDomePushesTheAbdomenOutRaisesTheRibsAndFillsTheLungs) {
+// The mean edge (m) of a mesh, as `respira info --json` reports it.
+double MeanEdge(const std::string& mesh) {
   std::string out;
-  ASSERT_EQ(RunRespira("phantom trunk --out '" + dir_ + "' --mean-edge-m 0.02", &out), 0) << out;
-  ASSERT_EQ(RunRespira("simulate '" + dir_ + "/scene.json' --out '" + dir_ + "/run'", &out), 0)
-      << out;
-  const Csv csv = ReadCsv(dir_ + "/run/monitors.csv");
-  ASSERT_GT(csv.rows.size(), 10u);
-  const std::vector<double> t = csv.Column("time_s"), vol = csv.Column("abdomen_compartment.volume_m3"),
-                            apex = csv.Column("apex.z_m"), front = csv.Column("abdomen_front.y_m"),
-                            rib = csv.Column("lowest_rib_end.z_m"), lungs = csv.Column("lungs.volume_m3");
-  for (double v : vol) EXPECT_NEAR(v / vol[0], 1.0, 1e-9);
-  EXPECT_NEAR(t.back(), 4.0, 1e-9);  // one breath by default
-  // Measured on this coarse trunk (2562 cavity nodes; see the phantom's
-  // comment): apex down 15.2 mm at ~2 s and back to 0.3 mm, abdominal wall
-  // out by 19 mm, lowest rib end up by 5.4 mm, lung volume up by 0.66 L.
-  // The bounds below leave margins around those numbers.
-  const double apex_min = *std::min_element(apex.begin(), apex.end());
-  const double descent = apex[0] - apex_min;
-  EXPECT_GT(descent, 0.010);
-  EXPECT_LT(descent, 0.030);
-  EXPECT_LT(std::abs(apex.back() - apex[0]), 0.05 * descent);  // back on relaxation
-  EXPECT_GT(*std::max_element(front.begin(), front.end()) - front[0], 0.010);  // abdomen out (anterior, +y)
-  EXPECT_GT(*std::max_element(rib.begin(), rib.end()) - rib[0], 0.003);       // anterior rib end up
-  const double tidal_m3 = *std::max_element(lungs.begin(), lungs.end()) - lungs[0];
-  EXPECT_GT(tidal_m3, 0.3e-3);
-  EXPECT_LT(tidal_m3, 0.8e-3);
+  if (RunRespira("info '" + mesh + "' --json", &out) != 0) return NAN;
+  return Json::parse(out)["mean_edge_length_m"].get<double>();
+}
+
+// The default trunk (no options: mean edge <= 10 mm, 1 ms step, one 4 s
+// breath), end to end. Measured (2026-12-13, 14.6k nodes): apex down 20.0 mm
+// at 1.5 s and back to 0.17 mm (0.9%); anterior abdominal wall out 3.5 mm
+// and back; anterior end of the lowest rib up 10.4 mm, of the middle rib
+// 3.8 mm; tidal volume 0.50 L, 0.03 L above rest at 4 s; compartment
+// pressure up to 85 Pa; compartment volume constant to 2e-15.
+TEST_F(TrunkPhantomCli, DefaultBreathLowersTheDomePushesTheAbdomenOutRaisesTheRibsAndFillsTheLungs) {
+  std::string out;
+  ASSERT_EQ(RunRespira("phantom trunk --out '" + dir_ + "'", &out), 0) << out;
+  for (const char* part : {"diaphragm", "abdomen", "lungs", "skin"}) {
+    const double edge = MeanEdge(dir_ + "/" + part + ".ply");
+    EXPECT_LE(edge, 0.010) << part;
+    EXPECT_GT(edge, 0.008) << part;  // and not much finer than asked
+  }
+  ASSERT_EQ(RunRespira("simulate '" + dir_ + "/scene.json' --out '" + dir_ + "/run'", &out), 0) << out;
   std::ifstream sin(dir_ + "/run/summary.json");
   const Json summary = Json::parse(sin);
   EXPECT_EQ(summary["termination_type"], "completed");
+  EXPECT_DOUBLE_EQ(summary["time_step_s"].get<double>(), 1e-3);
+  const Csv csv = ReadCsv(dir_ + "/run/monitors.csv");
+  ASSERT_GT(csv.rows.size(), 10u);
+  const std::vector<double> t = csv.Column("time_s"), vol = csv.Column("abdomen_compartment.volume_m3"),
+                            p = csv.Column("abdomen_compartment.pressure_Pa"), apex = csv.Column("apex.z_m"),
+                            front = csv.Column("abdomen_front.y_m"), rib = csv.Column("lowest_rib_end.z_m"),
+                            mid_rib = csv.Column("rib_end.z_m"), lungs = csv.Column("lungs.volume_m3");
+  for (double v : vol) EXPECT_NEAR(v / vol[0], 1.0, 1e-9);
+  EXPECT_NEAR(t.back(), 4.0, 1e-9);  // one breath by default
+  const double descent = apex[0] - *std::min_element(apex.begin(), apex.end());
+  EXPECT_GT(descent, 0.010);
+  EXPECT_LT(descent, 0.030);
+  EXPECT_LT(std::abs(apex.back() - apex[0]), 0.05 * descent);  // back on relaxation
+  const double out_m = *std::max_element(front.begin(), front.end()) - front[0];
+  EXPECT_GT(out_m, 0.002);                                   // abdomen out (anterior, +y)
+  EXPECT_LT(std::abs(front.back() - front[0]), 0.1 * out_m);  // and back
+  EXPECT_GT(*std::max_element(rib.begin(), rib.end()) - rib[0], 0.005);          // anterior rib ends up
+  EXPECT_GT(*std::max_element(mid_rib.begin(), mid_rib.end()) - mid_rib[0], 0.002);
+  const double tidal_m3 = *std::max_element(lungs.begin(), lungs.end()) - lungs[0];
+  EXPECT_GT(tidal_m3, 0.3e-3);
+  EXPECT_LT(tidal_m3, 0.8e-3);
+  EXPECT_LT(std::abs(lungs.back() - lungs[0]), 0.15 * tidal_m3);
+  EXPECT_GT(*std::max_element(p.begin(), p.end()), 20.0);  // the abdomen is compressed on inspiration
+}
+
+// The volume/pressure loop of a slow (quasi-static: 8 s period, 3 s
+// contraction, 3 s relaxation) breath, area = closed integral of p dV with
+// V the lung volume and p the compartment pressure, grows with the medium's
+// viscosity (c_i = m_i / tau: tau 0.8, 0.2, 0.05 s). Coarse trunk (20 mm).
+// Measured (2026-12-13): 0.98, 2.36 and 5.00 mJ.
+TEST_F(TrunkPhantomCli, SlowCycleLoopAreaGrowsWithViscosity) {
+  std::vector<double> area;
+  for (const char* tau : {"0.8", "0.2", "0.05"}) {
+    const std::string d = dir_ + "/tau_" + tau;
+    std::string out;
+    ASSERT_EQ(RunRespira("phantom trunk --out '" + d + "' --mean-edge-m 0.02 --period-s 8 --contraction-s 3 "
+                         "--relaxation-s 3 --duration-s 8 --damping-time-s " + tau, &out), 0) << out;
+    ASSERT_EQ(RunRespira("simulate '" + d + "/scene.json' --out '" + d + "/run'", &out), 0) << out;
+    const Csv csv = ReadCsv(d + "/run/monitors.csv");
+    const std::vector<double> V = csv.Column("lungs.volume_m3"), p = csv.Column("abdomen_compartment.pressure_Pa");
+    ASSERT_GT(V.size(), 100u);
+    double a = 0.5 * (p.back() + p[0]) * (V[0] - V.back());  // closes the loop
+    for (size_t i = 0; i + 1 < V.size(); ++i) a += 0.5 * (p[i] + p[i + 1]) * (V[i + 1] - V[i]);
+    area.push_back(a);
+  }
+  EXPECT_GT(area[0], 0.0);
+  EXPECT_GT(area[1], 1.5 * area[0]) << area[0] << " " << area[1];
+  EXPECT_GT(area[2], 1.5 * area[1]) << area[1] << " " << area[2];
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands/phantom/phantom.h"
@@ -34,13 +35,14 @@ struct TrunkArgs {
   double contraction_s = 1.5;
   double relaxation_s = 1.5;
   double activation_peak = 1.0;
-  double diaphragm_k_N_per_m = 60.0;    // contraction LAF stiffness per fibre segment
+  double diaphragm_k_N_per_m = 200.0;    // contraction LAF stiffness per fibre segment
   double max_contraction = 0.3;
   double abdomen_k_N_per_m = 5.0;       // abdomen shape memory per node
   double diaphragm_k_elasticity_N_per_m = 5.0;
   double sternum_link_k_N_per_m = 2000.0;
   double rim_link_k_N_per_m = 5.0;
-  double tendon_k_N_per_m = 2.3;  // all central tendon links together (0.1 N/m each at the 20 mm mesh)
+  double tendon_k_N_per_m = 2.3;  // all central tendon links together
+  double wall_k_N_per_m = 3000.0;  // all abdominal wall LAFs together
   double damping_time_s = 0.2;
   double time_step_s = 0.0;  // 0: automatic, see RunTrunkPhantom
 };
@@ -82,23 +84,32 @@ std::string RibName(int side, int i) {
 //    from any followed surface (the lung apex, the skin over the sternum's
 //    top) fall back to the closest point when bound and are not placed
 //    exactly at their mesh position.
-// Default parameters were tuned on the 20 mm mesh (--mean-edge-m 0.02: 2562
-// cavity nodes, 8269 nodes in all, 1 ms step). Measured over one 4 s breath
-// (2026-12-13): apex down 15.3 mm (lowest at 1.8 s) and back to within
-// 0.3 mm; anterior abdominal wall out by 18.9 mm (still out at the end);
-// anterior end of the lowest rib up by 6.0 mm, of the middle rib by 1.5 mm;
-// lung volume up by 0.66 L (peak at 2.0 s, 0.49 L above rest at 4 s);
-// compartment volume constant to 3e-15 relative; 19 s wall (0.21 x real
-// time). Default 10 mm mesh (10242 cavity nodes, 29573 in all, 0.25 ms
-// step): apex down 12.0 mm (at 1.8 s) but 2.1 mm above rest at 4 s;
-// abdominal wall out 13.4 mm; lowest rib end up 6.4 mm, middle 1.8 mm; lung
-// volume up 0.69 L (0.58 L above rest at 4 s); 142 s wall (0.028 x real
-// time). The cycle does not close fully: the abdomen and the lungs lag.
+//  - meshes: rings of near-equilateral triangles with a mean edge at most
+//    --mean-edge-m (sim::MakeMappedSphereRings and MakeSkinSurface).
+// Posture: "none" by default. Under gravity (supine, upright) the rest shape
+// is not an equilibrium (nothing pre-stresses it): the free ribs sag and the
+// run may stop early; a gravity-loaded rest state is future work.
+// Measured with the defaults (2026-12-13; 14.6k nodes: 2864 cavity, 3152
+// rigid, lungs 2647, skin 5423; 1 ms step, one 4 s breath): apex down
+// 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
+// 3.5 mm and back; anterior end of the lowest rib up 10.4 mm, of the middle
+// rib 3.8 mm; tidal volume 0.50 L (0.03 L above rest at 4 s); compartment
+// pressure up to 85 Pa; compartment volume constant to 2e-15 relative. On a
+// slow 8 s cycle (20 mm mesh) the volume/pressure loop's area is 0.98, 2.36
+// and 5.0 mJ for damping times 0.8, 0.2 and 0.05 s.
 int RunTrunkPhantom(const TrunkArgs& a) {
   if (!(a.height_m > 0) || !(a.width_m > 0) || !(a.depth_m > 0) || !(a.mean_edge_m > 0) || !(a.duration_s >= 0) ||
       !(a.time_step_s >= 0) || !(a.damping_time_s > 0) || !std::isfinite(a.height_m) || !std::isfinite(a.width_m) ||
       !std::isfinite(a.depth_m) || !std::isfinite(a.mean_edge_m) || !std::isfinite(a.duration_s))
     throw data_io::IoError("command line", "", "trunk parameters must be positive and finite");
+  for (const auto& [option, k] : {std::pair<const char*, double>{"--diaphragm-k-N-per-m", a.diaphragm_k_N_per_m},
+                                  {"--abdomen-k-N-per-m", a.abdomen_k_N_per_m},
+                                  {"--diaphragm-k-elasticity-N-per-m", a.diaphragm_k_elasticity_N_per_m},
+                                  {"--sternum-link-k-N-per-m", a.sternum_link_k_N_per_m},
+                                  {"--rim-link-k-N-per-m", a.rim_link_k_N_per_m},
+                                  {"--tendon-k-N-per-m", a.tendon_k_N_per_m},
+                                  {"--wall-k-N-per-m", a.wall_k_N_per_m}})
+    if (!(k >= 0) || !std::isfinite(k)) throw data_io::IoError(option, "", "a stiffness must be finite and >= 0 (N/m)");
   if (a.ribs < 2 || a.ribs > 24) throw data_io::IoError("--ribs", "", "the number of rib pairs must be in 2..24");
   if (a.mean_edge_m > 0.1 * a.depth_m)
     throw data_io::IoError("--mean-edge-m", "", "the mean edge must not exceed a tenth of the depth");
@@ -269,9 +280,29 @@ int RunTrunkPhantom(const TrunkArgs& a) {
                         {"region_b", "mediastinum"},
                         {"k_N_per_m", a.tendon_k_N_per_m / static_cast<double>(apex_ring.size())}});
   }
+  // The posterior abdominal wall (within 37 degrees of straight back, in
+  // the ellipse's angle) lies on the lumbar spine and the psoas: fixed. The
+  // rest of the wall recoils: a LAF pulls each of its free vertices towards
+  // its rest position ("abdominal_wall" load, the wall's elastic tone). The
+  // local shape memory alone hardly resists a broad bulge, so without the
+  // two the wall stayed out after relaxation (or the posterior wall bulged
+  // backwards, the sides out) and the dome stayed down with it; with them the
+  // compartment's pressure rises on inspiration.
+  std::vector<int> posterior, wall;
+  for (int i = 0; i < Va.rows(); ++i) {
+    if (Va(i, 2) < z_pelvis + 0.03) continue;  // the fixed pelvic floor
+    const double ex = Va(i, 0) / a_d, ey = Va(i, 1) / b_d, r = std::hypot(ex, ey);
+    if (r > 0 && Va(i, 2) < -0.01 && ey / r < -0.8) posterior.push_back(i);
+    else wall.push_back(i);
+  }
+  Json loads = Json::array({O{{"type", "laf"}, {"name", "abdominal_wall"},
+                              {"elements", O{{"region", "abdomen"}, {"vertices", wall}}},
+                              {"total_k_N_per_m", a.wall_k_N_per_m}}});
   Json constraints = Json::array(
       {O{{"type", "fixed"}, {"name", "pelvic_floor"},
-         {"elements", O{{"region", "abdomen"}, {"below_z_m", z_pelvis + 0.03}}}}});
+         {"elements", O{{"region", "abdomen"}, {"below_z_m", z_pelvis + 0.03}}}},
+       O{{"type", "fixed"}, {"name", "posterior_abdominal_wall"},
+         {"elements", O{{"region", "abdomen"}, {"vertices", posterior}}}}});
 
   // Layers: the lungs above the dome and inside the ribs, the skin outside
   // the abdomen and the ribs (open at the neck).
@@ -290,7 +321,10 @@ int RunTrunkPhantom(const TrunkArgs& a) {
                       {"layer", O{{"follows", lung_follows}}}});
   Eigen::MatrixX3d Vs;
   sim::MatrixX3i Fs;
-  sim::MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, z_low, cage, 0.5 * rib_w + 0.004, a.mean_edge_m, &Vs, &Fs);
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    sim::MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, z_low, cage, 0.5 * rib_w + 0.004, edge_m, &Vs, &Fs);
+    return sim::MeanEdgeLength(Vs, Fs);
+  });
   Json skin_follows = rib_names;
   skin_follows.push_back("sternum");
   skin_follows.push_back("abdomen");
@@ -332,19 +366,16 @@ int RunTrunkPhantom(const TrunkArgs& a) {
       {"environment", O{{"gravity_m_per_s2", gravity}}},
       {"regions", regions},
       {"compartments", Json::array({compartment})},
+      {"loads", loads},
       {"constraints", constraints},
       {"joints", joints},
       {"links", links},
       {"monitors", O{{"track", track}}},
   };
-  // Time step: 1 ms up to the 20 mm mesh (cavity icosphere level 4), a
-  // quarter of it per finer level (measured, with the default stiffnesses:
-  // level 4 stable at 1 ms; level 5, the default 10 mm mesh, unstable near
-  // the diaphragm's rim at 0.5 ms and stable at 0.25 ms; the critical step
-  // estimated at rest does not see the contraction LAFs, a(0) = 0, nor the
-  // rim links), and never more than the critical step at rest (twice
-  // StableTimeStep, which lumps the stiff costal links onto the light rib
-  // nodes although they move as rigid bodies).
+  // Time step: 1 ms (stable with the defaults at 10 and 20 mm: the ring
+  // meshes have no short edges), or the critical step at rest if that is
+  // smaller (twice StableTimeStep, which lumps the stiff costal links onto
+  // the light rib nodes although they move as rigid bodies).
   double time_step_s = a.time_step_s;
   if (!(time_step_s > 0))
     time_step_s = std::min(1e-3, 2 * StableTimeStep(scene, a.out));
@@ -397,6 +428,9 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
       ->capture_default_str();
   cmd->add_option("--tendon-k-N-per-m", a->tendon_k_N_per_m,
                   "Total stiffness of the links from the dome's apex ring to the mediastinum, shared equally (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--wall-k-N-per-m", a->wall_k_N_per_m,
+                  "Total stiffness of the abdominal wall's LAFs towards its rest shape, shared equally by its free vertices (N/m)")
       ->capture_default_str();
   cmd->add_option("--damping-time-s", a->damping_time_s, "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
