@@ -1,13 +1,20 @@
 #!/usr/bin/env bash
-# The main job: builds respira and runs the shipped example simulations. Until
-# the fit-to-subject pipeline exists these are (1) the sphere phantom and (2)
-# the paper's Figure 2 "complex object" (a contracting muscle, a bone and a
-# soft tissue in one incompressible compartment, inside a skin layer). Each
-# run prints where its outputs are.
+# The main job: builds respira and runs the shipped example simulations of the
+# source paper. Until the fit-to-subject pipeline exists these are (1) the
+# generic trunk breathing once (Figure 4: ribs, diaphragm, abdomen, lungs and
+# skin; its lung volume and abdominal pressure are the model's
+# volume/pressure loop), (2) the complex object (Figure 2: a contracting
+# muscle, a bone and a soft tissue in one incompressible compartment, inside
+# a skin layer) and (3) the biceps lifting the forearm (Figure 3). Each run
+# prints where its outputs are (monitors.csv, simulation.pvd for ParaView,
+# summary.json).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/scripts/build.sh" respira
 out="$root/out/demo"
-"$root/build/apps/respira" phantom sphere --nodes 642 --out "$out/sphere"
-"$root/build/apps/respira" simulate "$out/sphere/scene.json" --out "$out/sphere/run"
-"$root/build/apps/respira" simulate "$root/examples/scenes/complex_object.json" --out "$out/complex_object"
+respira="$root/build/apps/respira"
+for model in trunk complex-object biceps; do
+  echo "== respira phantom $model"
+  "$respira" phantom "$model" --out "$out/$model"
+  "$respira" simulate "$out/$model/scene.json" --out "$out/$model/run"
+done
