@@ -6,6 +6,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+
+#include "apps/cli_test_util.h"
 #include <nlohmann/json.hpp>
 
 namespace {
@@ -18,14 +20,9 @@ struct CliRun {
 };
 
 CliRun RunCli(const std::string& args) {
-  const std::string cmd = std::string(RESPIRA_CLI) + " " + args + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, pipe.get())) > 0) out.append(buf, n);
-  const int status = pclose(pipe.release());
-  return {WEXITSTATUS(status), out};
+  CliRun r;
+  r.exit_code = respira::testing::RunRespira(args, &r.out);
+  return r;
 }
 
 json Truth(const std::string& folder) {

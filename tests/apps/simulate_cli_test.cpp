@@ -2,6 +2,8 @@
 // program is run (RESPIRA_CLI) and its exit codes, messages and files checked.
 #include <gtest/gtest.h>
 
+#include "apps/cli_test_util.h"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,15 +29,8 @@ struct Result {
 };
 
 Result RunCli(const std::string& args) {
-  const std::string cmd = std::string("'") + RESPIRA_CLI + "' " + args + " 2>&1";
   Result r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = ::pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.exit_code = respira::testing::RunRespira(args, &r.output);
   return r;
 }
 
@@ -62,26 +57,7 @@ class Cli : public ::testing::Test {
   }
   // Column `name` of a monitors.csv, all rows.
   static std::vector<double> Column(const std::string& csv_path, const std::string& name) {
-    std::ifstream in(csv_path);
-    std::string line;
-    std::getline(in, line);
-    std::vector<std::string> header;
-    {
-      std::stringstream s(line);
-      std::string c;
-      while (std::getline(s, c, ',')) header.push_back(c);
-    }
-    const size_t col = std::find(header.begin(), header.end(), name) - header.begin();
-    std::vector<double> values;
-    if (col == header.size()) return values;
-    while (std::getline(in, line)) {
-      std::stringstream s(line);
-      std::string c;
-      for (size_t i = 0; i <= col && std::getline(s, c, ','); ++i) {
-      }
-      values.push_back(std::stod(c));
-    }
-    return values;
+    return respira::testing::ReadCsv(csv_path).Column(name);
   }
   std::string dir_;
 };
