@@ -118,10 +118,7 @@ int RunBicepsPhantom(const BicepsArgs& a) {
         "must be >= 0 and finite");
   Check(finite_pos(a.damping_time_s), "--damping-time-s", "must be positive and finite");
   Check(std::isfinite(a.time_step_s) && a.time_step_s >= 0, "--time-step-s", "must be >= 0 (0: automatic)");
-  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();
-  if (a.posture == "upright") gravity = Eigen::Vector3d(0, 0, -9.81);
-  else if (a.posture == "supine") gravity = Eigen::Vector3d(0, -9.81, 0);
-  else Check(a.posture == "none", "--posture", "expected upright, supine or none, got '" + a.posture + "'");
+  const Eigen::Vector3d gravity = GravityForPosture(a.posture);
   const double duration_s = a.duration_s < 0 ? a.period_s : a.duration_s;
   data_io::MakeDirectories(a.out);
 

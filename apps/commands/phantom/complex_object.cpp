@@ -126,11 +126,8 @@ int RunComplexObjectPhantom(const ComplexObjectArgs& a) {
   const double A = 0.5 * a.length_m, B = 0.5 * a.width_m, H = 0.5 * a.height_m, c = 0.5 * a.bone_length_m;
   if (!(c < 0.6 * A))
     throw data_io::IoError("--bone-length-m", "", "must be less than 0.6 x --length-m (room for the muscle and the tissue)");
-  Json gravity;
-  if (a.posture == "supine") gravity = Json::array({0.0, -9.81, 0.0});
-  else if (a.posture == "upright") gravity = Json::array({0.0, 0.0, -9.81});
-  else if (a.posture == "none") gravity = Json::array({0.0, 0.0, 0.0});
-  else throw data_io::IoError("--posture", "", "expected supine, upright or none, got '" + a.posture + "'");
+  const Eigen::Vector3d g = GravityForPosture(a.posture);
+  const Json gravity = Json::array({g.x(), g.y(), g.z()});
 
   // The body: the unit icosphere scaled to the ellipsoid, cut by face centroid.
   Eigen::MatrixX3d V;

@@ -7,6 +7,7 @@
 
 #include "commands/phantom/phantom.h"
 #include "respira/data_io/atomic_file.h"
+#include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/scene.h"
 #include "respira/sim/simulator.h"
@@ -49,6 +50,13 @@ void WritePhantomScene(Json scene, const std::string& dir, double time_step_s) {
   data_io::WriteFileAtomically(dir + "/scene.json", text);
   std::printf("wrote %s/scene.json (time step %g s, %g steps)\n", dir.c_str(), time_step_s, steps);
   std::printf("run it with: respira simulate %s/scene.json --out %s/run\n", dir.c_str(), dir.c_str());
+}
+
+Eigen::Vector3d GravityForPosture(const std::string& posture) {
+  if (posture == "supine") return Eigen::Vector3d(0, -9.81, 0);
+  if (posture == "upright") return Eigen::Vector3d(0, 0, -9.81);
+  if (posture == "none") return Eigen::Vector3d::Zero();
+  throw data_io::IoError("--posture", "", "expected supine, upright or none, got '" + posture + "'");
 }
 
 std::string ValidIcosphereNodes() {

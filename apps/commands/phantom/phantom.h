@@ -35,6 +35,11 @@ double StableTimeStep(const Json& scene, const std::string& dir);
 // and writes DIR/scene.json atomically.
 void WritePhantomScene(Json scene, const std::string& dir, double time_step_s);
 
+// Gravity (m/s^2, RAS) of a posture: "supine" (lying on the back: -y,
+// posterior), "upright" (-z) or "none" (zero). Throws data_io::IoError
+// naming --posture otherwise.
+Eigen::Vector3d GravityForPosture(const std::string& posture);
+
 // "10, 42, 162, ...": the node counts of icospheres, for error messages.
 std::string ValidIcosphereNodes();
 

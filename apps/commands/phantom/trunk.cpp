@@ -113,11 +113,8 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   if (a.ribs < 2 || a.ribs > 24) throw data_io::IoError("--ribs", "", "the number of rib pairs must be in 2..24");
   if (a.mean_edge_m > 0.1 * a.depth_m)
     throw data_io::IoError("--mean-edge-m", "", "the mean edge must not exceed a tenth of the depth");
-  Json gravity;
-  if (a.posture == "supine") gravity = Json::array({0.0, -9.81, 0.0});
-  else if (a.posture == "upright") gravity = Json::array({0.0, 0.0, -9.81});
-  else if (a.posture == "none") gravity = Json::array({0.0, 0.0, 0.0});
-  else throw data_io::IoError("--posture", "", "expected supine, upright or none, got '" + a.posture + "'");
+  const Eigen::Vector3d g = GravityForPosture(a.posture);
+  const Json gravity = Json::array({g.x(), g.y(), g.z()});
   data_io::MakeDirectories(a.out);
   const int N = a.ribs;
   const double H = a.height_m, W = a.width_m, D = a.depth_m;
