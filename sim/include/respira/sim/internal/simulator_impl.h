@@ -29,6 +29,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     throw std::invalid_argument("Model: per-element arrays disagree in size");
   ws_.force.setZero(3, n);
   ws_.x_previous = model_->x;
+  ws_.v_previous = model_->v;
   ws_.x_unconstrained = model_->x;
   ws_.acceleration_previous.setZero(3, n);
   ws_.direction.setZero(3, n);
@@ -133,7 +134,8 @@ template <typename T>
 bool Simulator<T>::Step() {
   const double dt = options_.time_step_s;
   const ParallelOptions par{options_.threads, options_.parallel_min_items};
-  ws_.v_previous = model_->v;  // restored if the step fails (no allocation: same size)
+  // IntegrateUnconstrained saves x and v at the start of the step (restored
+  // if the step fails).
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
@@ -144,7 +146,9 @@ bool Simulator<T>::Step() {
     SumRigidForces(*model_, ws_.force, &ws_.rigid_force, &ws_.rigid_torque);
     IntegrateRigidBodies(model_, time_s_ + dt, dt, ws_.rigid_force, ws_.rigid_torque, &ws_);
     PlaceRigidElements(model_);
-    ws_.x_unconstrained = model_->x;
+    // Only rigid elements moved since IntegrateUnconstrained saved x.
+    for (const RigidBody<T>& body : model_->rigid_bodies)
+      for (Index e : body.elements) ws_.x_unconstrained.col(e) = model_->x.col(e);
   }
   // 3. Constraints: imposed displacements and incompressibility.
   std::string error;
@@ -155,9 +159,12 @@ bool Simulator<T>::Step() {
     return false;
   }
   // 4. Velocities include the displacements imposed by the constraints.
-  AdjustVelocities(model_, dt, par, &ws_);
+  // The guard's screen runs in AdjustVelocities' pass; the exact check only
+  // when it raises a doubt (AdjustRigidVelocities moves no element).
+  const bool guard = options_.guard.enabled;
+  const bool clean = AdjustVelocities(model_, dt, par, &ws_, guard ? options_.guard.max_fraction_of_edge : -1.0);
   AdjustRigidVelocities(model_, dt, ws_);
-  if (options_.guard.enabled && !CheckStep()) {
+  if (guard && !clean && !CheckStep()) {
     RestoreStart();
     failure_ = TerminationType::kUnstable;
     return false;

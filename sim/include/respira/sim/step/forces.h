@@ -5,6 +5,7 @@
 // shape-memory LAF of elastic regions.
 #include <type_traits>
 
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
@@ -48,19 +49,20 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
     using internal::Pack;
     constexpr int L = internal::kPackLanes;
     const int groups = nodes / L;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
-    for (int q = 0; q < groups; ++q) {
-      const int l0 = L * q;
+    auto group = [&](int q) {
+      int node[L];
+      for (int i = 0; i < L; ++i) node[i] = L * q + i;
+      const int l0 = node[0];
       int begin[L];
       bool same = true;
       const int n = sm.ring_offset[l0 + 1] - sm.ring_offset[l0];
       for (int i = 0; i < L; ++i) {
-        begin[i] = sm.ring_offset[l0 + i];
-        same = same && sm.ring_offset[l0 + i + 1] - begin[i] == n && sm.ring_closed[l0 + i] == sm.ring_closed[l0];
+        begin[i] = sm.ring_offset[node[i]];
+        same = same && sm.ring_offset[node[i] + 1] - begin[i] == n && sm.ring_closed[node[i]] == sm.ring_closed[l0];
       }
       if (!same) {
-        for (int i = 0; i < L; ++i) one(l0 + i);
-        continue;
+        for (int i = 0; i < L; ++i) one(node[i]);
+        return;
       }
       struct GroupRing {
         const Matrix3X<double>& x;
@@ -77,13 +79,13 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
       internal::S3<Pack> p;
       Pack alpha, beta, gamma;
       for (int i = 0; i < L; ++i) {
-        const Index e = region.elements[l0 + i];
+        const Index e = region.elements[node[i]];
         p.x[i] = x(0, e);
         p.y[i] = x(1, e);
         p.z[i] = x(2, e);
-        alpha[i] = sm.alpha_m[l0 + i];
-        beta[i] = sm.beta_m[l0 + i];
-        gamma[i] = sm.gamma_m[l0 + i];
+        alpha[i] = sm.alpha_m[node[i]];
+        beta[i] = sm.beta_m[node[i]];
+        gamma[i] = sm.gamma_m[node[i]];
       }
       Matrix3X<double>& rf = *ring_force;
       const internal::S3<Pack> r = internal::ShapeMemoryKernel(
@@ -94,15 +96,14 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
               rf(2, begin[i] + j) = v.z[i];
             }
           });
-      for (int i = 0; i < L; ++i) self->col(l0 + i) = -k * Vec3<double>(r.x[i], r.y[i], r.z[i]);
-    }
+      for (int i = 0; i < L; ++i) self->col(node[i]) = -k * Vec3<double>(r.x[i], r.y[i], r.z[i]);
+    };
+    internal::ParallelFor(groups, ParallelOptions{par.threads, nodes >= par.min_items ? 0 : groups + 1}, group);
     for (int l = groups * L; l < nodes; ++l) one(l);
   } else {
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
-    for (int l = 0; l < nodes; ++l) one(l);
+    internal::ParallelFor(nodes, par, one);
   }
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nodes >= par.min_items)
-  for (int l = 0; l < nodes; ++l) {
+  internal::ParallelFor(nodes, par, [&](int l) {
     // Scalar sums: fewer instructions than Eigen's packets for 3-vectors.
     T fx = (*self)(0, l), fy = (*self)(1, l), fz = (*self)(2, l);
     for (int s = sm.in_offset[l]; s < sm.in_offset[l + 1]; ++s) {
@@ -115,7 +116,7 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
     (*force)(0, e) += fx;
     (*force)(1, e) += fy;
     (*force)(2, e) += fz;
-  }
+  });
 }
 
 // All forces at time t_s on positions x and velocities v_est (the velocity
@@ -126,14 +127,13 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
   Matrix3X<T>& f = ws->force;
   const int n = model.num_elements();
   // Force fields and the viscous medium: F = m g - c v.
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
-  for (int i = 0; i < n; ++i) {
+  internal::ParallelFor(n, par, [&](int i) {
     // Gravity on a rigid body acts on its mass at its centre (rigid_step.h).
     const bool rigid = !ws->rigid_owner.empty() && ws->rigid_owner[i] >= 0;
     Vec3<T> fi = rigid ? Vec3<T>::Zero() : Vec3<T>(model.mass_kg[i] * model.gravity_m_per_s2);
     if (include_damping) fi -= model.damping_N_s_per_m[i] * v_est.col(i);
     f.col(i) = fi;
-  }
+  });
   // Locally applied forces, known in intensity and direction at any time.
   for (const LocalForce& lf : model.local_forces) {
     const T s = T(lf.factor(t_s));
