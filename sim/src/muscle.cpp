@@ -116,6 +116,13 @@ double Activation::operator()(double t_s) const {
   return 0.0;
 }
 
+double Activation::MaxValue() const {
+  if (kind_ == Kind::kPeriodic) return periodic_.peak;
+  double m = 0.0;  // the value before the first event
+  for (const TimeEvent& e : events_.events()) m = std::max(m, e.value);
+  return m;
+}
+
 // ---------------------------------------------------------------- fibres
 
 bool ContractionFibres::IsValid(Index num_elements, std::string* error) const {

@@ -217,6 +217,19 @@ TEST(MuscleActivation, EventsAndValidation) {
   EXPECT_TRUE(periodic_ok([](PeriodicActivation& p) { p.contraction_s = p.relaxation_s = 2.0; }));
 }
 
+TEST(MuscleActivation, MaxValue) {
+  EXPECT_EQ(Activation().MaxValue(), 0.0);
+  // The largest event value, wherever it lies (here neither first nor last).
+  EXPECT_EQ(Activation::Events(PiecewiseLinear({{0.0, 0.1}, {1.0, 0.7}, {2.0, 0.25}})).MaxValue(), 0.7);
+  EXPECT_EQ(Activation::Constant(0.4).MaxValue(), 0.4);
+  PeriodicActivation p;
+  p.peak = 0.6;
+  const Activation a = Activation::Periodic(p);
+  EXPECT_EQ(a.MaxValue(), 0.6);
+  EXPECT_EQ(a(0.0), 0.0);                  // at rest at t = 0 ...
+  EXPECT_NEAR(a(p.contraction_s), 0.6, 1e-15);  // ... the peak is reached at the end of the contraction
+}
+
 // ---------------------------------------------------------------- fibres
 
 std::set<std::pair<Index, Index>> LongitudinalTubeEdges(int around, int rings) {

@@ -76,6 +76,10 @@ class Activation {
   bool IsValid(std::string* error) const;
   // a(t) in [0, 1] (dimensionless). t_s in seconds.
   double operator()(double t_s) const;
+  // max over all t of a(t): the largest event value (0 with no events: a is 0
+  // before the first event), or the periodic peak. For the stiffness the
+  // contraction LAF reaches at its peak (Simulator::EstimateCriticalTimeStep).
+  double MaxValue() const;
 
   Kind kind() const { return kind_; }
   const PiecewiseLinear& events() const { return events_; }
@@ -212,6 +216,12 @@ struct MuscleContraction {
 template <typename T>
 T ContractionStiffness(const MuscleContraction<T>& m, double t_s) {
   return m.k_N_per_m * T(m.activation(t_s));
+}
+
+// The largest k(t) over the activation: k_N_per_m max_t a(t), N/m.
+template <typename T>
+T PeakContractionStiffness(const MuscleContraction<T>& m) {
+  return m.k_N_per_m * T(m.activation.MaxValue());
 }
 
 // The forces of one muscle at time t_s: AddContractionForces with k(t).

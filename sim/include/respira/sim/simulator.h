@@ -20,7 +20,10 @@
 //
 // Stability guard: before the run the critical time step is estimated
 // (2 / sqrt(lambda_max(M^-1 K)), by power iteration on the force Jacobian) and
-// a warning is issued when time_step_s exceeds it. During the run, a
+// a warning is issued when time_step_s exceeds it. K is the stiffness of the
+// current state, with every muscle contraction LAF at its PEAK stiffness
+// k max_t a(t) (Activation::MaxValue), whatever its activation at the current
+// time: a muscle at rest at t = 0 still stiffens the model later on. During the run, a
 // non-finite value or an element moving more than max_fraction_of_edge of its
 // shortest incident edge in one step stops the run (TerminationType::kUnstable)
 // with the step, time, region and a suggested time step.
@@ -128,7 +131,8 @@ class Simulator {
   T RegionVolume(int region) const;       // m^3 (closed regions)
   T CompartmentVolume(int compartment) const;
   T KineticEnergy(int region) const;      // J
-  // Estimates the explicit critical time step (s) of the current state.
+  // Estimates the explicit critical time step (s) of the current state, with
+  // the muscles at their peak activation (header comment). 0 if no stiffness.
   double EstimateCriticalTimeStep(int iterations = 40) const;
 
  private:

@@ -362,6 +362,15 @@ double Simulator<T>::EstimateCriticalTimeStep(int iterations) const {
   }
   const double eps = 1e-7 * (counted ? mean_edge / counted : 1.0);
   const Matrix3X<T> v0 = Matrix3X<T>::Zero(3, n);
+  // Muscles count at their peak activation, not at time_s_ (a muscle at rest
+  // at t = 0 would add no stiffness): ComputeForces adds k a(t_s), this the
+  // rest up to k max_t a(t).
+  auto add_peak_muscles = [&](const Matrix3X<T>& x, Matrix3X<T>* force) {
+    for (const MuscleContraction<T>& mc : model_->muscles) {
+      const T extra = PeakContractionStiffness(mc) - ContractionStiffness(mc, time_s_);
+      if (ValueOf(extra) > 0.0) AddContractionForces(x, mc.fibres, extra, force);
+    }
+  };
   double lambda = 0.0;
   for (int it = 0; it < iterations; ++it) {
     const double norm = u.norm();
@@ -370,10 +379,12 @@ double Simulator<T>::EstimateCriticalTimeStep(int iterations) const {
     const Matrix3X<T> xp = model_->x + (eps * u).template cast<T>();
     const Matrix3X<T> xm = model_->x - (eps * u).template cast<T>();
     ComputeForces(*model_, xp, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    add_peak_muscles(xp, &ws.force);
     Matrix3X<double> fp(3, n);
     for (int i = 0; i < n; ++i)
       for (int k = 0; k < 3; ++k) fp(k, i) = ValueOf(ws.force(k, i));
     ComputeForces(*model_, xm, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    add_peak_muscles(xm, &ws.force);
     Matrix3X<double> w(3, n);
     for (int i = 0; i < n; ++i)
       for (int k = 0; k < 3; ++k)
