@@ -134,8 +134,7 @@ template <typename T>
 bool Simulator<T>::Step() {
   const double dt = options_.time_step_s;
   const ParallelOptions par{options_.threads, options_.parallel_min_items};
-  // IntegrateUnconstrained saves x and v at the start of the step (restored
-  // if the step fails).
+  ws_.v_previous = model_->v;  // restored if the step fails (no allocation: same size)
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);

@@ -25,31 +25,40 @@ bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, St
   const T inv_dt = T(1.0 / dt);
   const bool screen = guard_fraction >= 0.0;
   constexpr bool kDouble = std::is_same_v<T, double>;
-  Matrix3X<T>& x = model->x;
-  Matrix3X<T>& v = model->v;
-  const Matrix3X<T>& x0 = ws->x_previous;
-  const Matrix3X<T>& xu = ws->x_unconstrained;
-  const double* edge = ws->shortest_edge_m.data();
+  // Raw columns: through Eigen blocks and the workspace's vectors the compiler
+  // reloads every base pointer per element (they might alias the stores).
+  T* const v = model->v.data();
+  const T* const x = model->x.data();
+  const T* const x0 = ws->x_previous.data();
+  const T* const xu = ws->x_unconstrained.data();
+  const uint8_t* const fixed = model->fixed.data();
+  const uint8_t* const imposed = ws->imposed.data();
+  const double* const edge = ws->shortest_edge_m.data();
   auto body = [&](int i) -> int {
-    if (model->fixed[i]) {
-      v.col(i).setZero();
+    T* vi = v + 3 * i;
+    const T* xi = x + 3 * i;
+    if (fixed[i]) {
+      vi[0] = vi[1] = vi[2] = T(0);
       return 0;
     }
-    if (ws->imposed[i]) {
-      v.col(i) = (x.col(i) - x0.col(i)) * inv_dt;
+    if (imposed[i]) {
+      const T* x0i = x0 + 3 * i;
+      for (int k = 0; k < 3; ++k) vi[k] = (xi[k] - x0i[k]) * inv_dt;
     } else {
-      v.col(i) += (x.col(i) - xu.col(i)) * inv_dt;
+      const T* xui = xu + 3 * i;
+      for (int k = 0; k < 3; ++k) vi[k] += (xi[k] - xui[k]) * inv_dt;
     }
     if (!screen) return 0;
     if constexpr (kDouble) {
+      const double* x0i = x0 + 3 * i;
       double moved2 = 0;
       for (int k = 0; k < 3; ++k) {
-        const double dk = x(k, i) - x0(k, i);
+        const double dk = xi[k] - x0i[k];
         moved2 += dk * dk;
       }
       const double limit = guard_fraction * edge[i];
       // Any infinity or NaN among the six makes the sum non-finite.
-      const double s = x(0, i) + x(1, i) + x(2, i) + v(0, i) + v(1, i) + v(2, i);
+      const double s = xi[0] + xi[1] + xi[2] + vi[0] + vi[1] + vi[2];
       return !(moved2 <= limit * limit) || !std::isfinite(s);
     } else {
       return 1;

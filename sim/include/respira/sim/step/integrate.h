@@ -12,7 +12,6 @@
 // Velocity-dependent forces (the viscous medium) are evaluated with the
 // prediction v_n ~ v_{n-1/2} + dt/2 a_{n-1}, whose O(dt^2) error keeps the
 // scheme second order.
-#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/step/workspace.h"
 
 namespace respira::sim {
@@ -26,9 +25,6 @@ const Matrix3X<T>& VelocityForForces(const Model<T>& model, IntegratorType integ
   return *scratch;
 }
 
-// Also saves the state at the start of the step, in the same pass:
-// ws->x_previous = x, ws->v_previous = v (before the update), and
-// ws->x_unconstrained = x after it.
 template <typename T>
 void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double dt, const ParallelOptions& par,
                             StepWorkspace<T>* ws) {
@@ -36,27 +32,22 @@ void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double d
   const T h = T(dt), half_h = T(0.5 * dt);
   Matrix3X<T>& x = model->x;
   Matrix3X<T>& v = model->v;
-  if (ws->x_previous.cols() != n) ws->x_previous.resize(3, n);
-  if (ws->v_previous.cols() != n) ws->v_previous.resize(3, n);
-  if (ws->x_unconstrained.cols() != n) ws->x_unconstrained.resize(3, n);
-  const bool first = ws->first_step;
-  internal::ParallelFor(n, par, [&](int i) {
-    ws->x_previous.col(i) = x.col(i);
-    ws->v_previous.col(i) = v.col(i);
-    if (!ws->pinned[i]) {
-      const Vec3<T> a = ws->force.col(i) * ws->inverse_mass[i];
-      if (integrator == IntegratorType::kSymplecticEuler) {
-        v.col(i) += h * a;
-      } else {
-        if (!first) v.col(i) += half_h * a;  // completes v_n
-        v.col(i) += half_h * a;              // v_{n+1/2}
-        ws->acceleration_previous.col(i) = a;
-      }
-      x.col(i) += h * v.col(i);
+  ws->x_previous = x;
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
+  for (int i = 0; i < n; ++i) {
+    if (ws->pinned[i]) continue;
+    const Vec3<T> a = ws->force.col(i) * ws->inverse_mass[i];
+    if (integrator == IntegratorType::kSymplecticEuler) {
+      v.col(i) += h * a;
+    } else {
+      if (!ws->first_step) v.col(i) += half_h * a;  // completes v_n
+      v.col(i) += half_h * a;                       // v_{n+1/2}
+      ws->acceleration_previous.col(i) = a;
     }
-    ws->x_unconstrained.col(i) = x.col(i);
-  });
+    x.col(i) += h * v.col(i);
+  }
   ws->first_step = false;
+  ws->x_unconstrained = x;
 }
 
 }  // namespace respira::sim
