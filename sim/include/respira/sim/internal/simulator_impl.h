@@ -91,12 +91,14 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
   ws_.residual_m3.assign(model_->compartments.size(), 0.0);
   ws_.memory_self.resize(model_->regions.size());
   ws_.memory_ring.resize(model_->regions.size());
+  ws_.memory_order.resize(model_->regions.size());
   ws_.shortest_edge_m.assign(n, std::numeric_limits<double>::infinity());
   ws_.region_of_element.assign(n, -1);
   for (size_t r = 0; r < model_->regions.size(); ++r) {
     const Region<T>& region = model_->regions[r];
     ws_.memory_self[r].setZero(3, static_cast<Eigen::Index>(region.elements.size()));
     ws_.memory_ring[r].setZero(3, static_cast<Eigen::Index>(region.memory.ring.size()));
+    ws_.memory_order[r] = MakeShapeMemoryOrder(region.memory, internal::kPackLanes);
     for (Index e : region.elements)
       if (ws_.region_of_element[e] < 0) ws_.region_of_element[e] = static_cast<int>(r);
     for (Eigen::Index f = 0; f < region.triangles.rows(); ++f)

@@ -3,7 +3,11 @@
 // the sum of the applied forces. Force fields (gravity), the viscous medium,
 // locally applied forces, pressure loads, Linear Actuator Forces, and the
 // shape-memory LAF of elastic regions.
+#include <algorithm>
+#include <map>
 #include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/muscle.h"
@@ -25,9 +29,12 @@ struct RingView {
 
 // Shape-memory forces of one region, added to `force`. Parallel over nodes;
 // the gather is in a fixed order, so the sum is the same for any thread count.
+// `order` (optional, for T = double): the grouping of MakeShapeMemoryOrder;
+// without it, runs of consecutive nodes are grouped where they match.
 template <typename T>
 void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const ParallelOptions& par,
-                          Matrix3X<T>* self, Matrix3X<T>* ring_force, Matrix3X<T>* force) {
+                          Matrix3X<T>* self, Matrix3X<T>* ring_force, Matrix3X<T>* force,
+                          const ShapeMemoryOrder* order = nullptr) {
   const ShapeMemory<T>& sm = region.memory;
   const int nodes = static_cast<int>(region.elements.size());
   const T k = sm.k_elasticity_N_per_m;
@@ -43,15 +50,17 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
     self->col(l) = -k * r;
   };
   if constexpr (std::is_same_v<T, double>) {
-    // Groups of kPackLanes consecutive nodes with the same ring size and kind
-    // go through the kernel together (internal::Pack); the arithmetic is the
-    // same, so the results are bitwise those of the scalar path.
+    // Groups of kPackLanes nodes with the same ring size and kind go through
+    // the kernel together (internal::Pack). The formula is the scalar path's,
+    // but the compiler may contract multiply-adds differently in the two, so
+    // which path a node takes is fixed by the grouping (deterministic, and
+    // the same for any thread count).
     using internal::Pack;
     constexpr int L = internal::kPackLanes;
-    const int groups = nodes / L;
+    const int groups = order ? order->groups : nodes / L;
     auto group = [&](int q) {
       int node[L];
-      for (int i = 0; i < L; ++i) node[i] = L * q + i;
+      for (int i = 0; i < L; ++i) node[i] = order ? order->node[L * q + i] : L * q + i;
       const int l0 = node[0];
       int begin[L];
       bool same = true;
@@ -99,7 +108,7 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
       for (int i = 0; i < L; ++i) self->col(node[i]) = -k * Vec3<double>(r.x[i], r.y[i], r.z[i]);
     };
     internal::ParallelFor(groups, ParallelOptions{par.threads, nodes >= par.min_items ? 0 : groups + 1}, group);
-    for (int l = groups * L; l < nodes; ++l) one(l);
+    for (int k = groups * L; k < nodes; ++k) one(order ? order->node[k] : k);
   } else {
     internal::ParallelFor(nodes, par, one);
   }
@@ -183,7 +192,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     const Region<T>& region = model.regions[r];
     if (region.kind != RegionKind::kElastic && region.kind != RegionKind::kMuscular) continue;
     if (region.memory.ring_offset.empty()) continue;
-    AddShapeMemoryForces(region, x, par, &ws->memory_self[r], &ws->memory_ring[r], &f);
+    AddShapeMemoryForces(region, x, par, &ws->memory_self[r], &ws->memory_ring[r], &f,
+                         r < ws->memory_order.size() ? &ws->memory_order[r] : nullptr);
   }
 }
 

@@ -1,7 +1,11 @@
 #pragma once
 // Scratch state of the step, sized once by Simulator so that stepping does not
 // allocate. Not part of the model: it can be rebuilt from it at any time.
+#include <algorithm>
 #include <array>
+#include <cstddef>
+#include <map>
+#include <utility>
 #include <vector>
 
 #include "respira/sim/model.h"
@@ -15,6 +19,35 @@ namespace respira::sim {
 constexpr int kReductionBlock = 1024;
 // Largest ring (valence) the shape memory supports without allocation.
 constexpr int kMaxRing = kShapeMemoryMaxRing;
+
+// Nodes of a region's shape memory ordered for the vectorised kernel: runs
+// of internal::kPackLanes nodes with the same ring size and closedness
+// (`groups` of them, first), then the rest. Rest data: built once by the
+// simulator (StepWorkspace::memory_order).
+struct ShapeMemoryOrder {
+  std::vector<int32_t> node;
+  int groups = 0;
+};
+
+template <typename T>
+ShapeMemoryOrder MakeShapeMemoryOrder(const ShapeMemory<T>& sm, int lanes) {
+  ShapeMemoryOrder order;
+  const int nodes = static_cast<int>(sm.ring_closed.size());
+  // Buckets by (ring size, closed), nodes ascending within each.
+  std::map<std::pair<int, int>, std::vector<int32_t>> bucket;
+  for (int l = 0; l < nodes; ++l)
+    bucket[{sm.ring_offset[l + 1] - sm.ring_offset[l], sm.ring_closed[l]}].push_back(l);
+  std::vector<int32_t> rest;
+  for (const auto& [key, list] : bucket) {
+    const size_t full = list.size() / static_cast<size_t>(lanes) * static_cast<size_t>(lanes);
+    order.node.insert(order.node.end(), list.begin(), list.begin() + static_cast<std::ptrdiff_t>(full));
+    rest.insert(rest.end(), list.begin() + static_cast<std::ptrdiff_t>(full), list.end());
+  }
+  order.groups = static_cast<int>(order.node.size()) / lanes;
+  std::sort(rest.begin(), rest.end());
+  order.node.insert(order.node.end(), rest.begin(), rest.end());
+  return order;
+}
 
 template <typename T>
 struct StepWorkspace {
@@ -31,6 +64,7 @@ struct StepWorkspace {
   // reaction forces per ring entry (3 by total ring length).
   std::vector<Matrix3X<T>> memory_self;
   std::vector<Matrix3X<T>> memory_ring;
+  std::vector<ShapeMemoryOrder> memory_order;  // per region, for the vectorised kernel
   // Compartment buffers: corner gradients (3 by 3F), per-element direction d.
   Matrix3X<T> corner_gradient;
   Matrix3X<T> direction;         // 3 by #elements
