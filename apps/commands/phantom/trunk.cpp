@@ -87,8 +87,11 @@ std::string RibName(int side, int i) {
 //  - meshes: rings of near-equilateral triangles with a mean edge at most
 //    --mean-edge-m (sim::MakeMappedSphereRings and MakeSkinSurface).
 // Posture: "none" by default. Under gravity (supine, upright) the rest shape
-// is not an equilibrium (nothing pre-stresses it): the free ribs sag and the
-// run may stop early; a gravity-loaded rest state is future work.
+// is not an equilibrium (nothing pre-stresses it): in supine the free ribs
+// sag by about 8 mm and the dome, held against shear only by its local shape
+// memory and the soft tendon links, slides posteriorly by centimetres; the
+// lung layer then folds and the run stops at about 3 s (measured
+// 2026-12-13). A gravity-loaded rest state is future work.
 // Measured with the defaults (2026-12-13; 14.6k nodes: 2864 cavity, 3152
 // rigid, lungs 2647, skin 5423; 1 ms step, one 4 s breath): apex down
 // 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
@@ -401,7 +404,10 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--depth-m", a->depth_m, "Antero-posterior extent of the lowest ribs (m)")->capture_default_str();
   cmd->add_option("--ribs", a->ribs, "Number of rib pairs (2..24)")->capture_default_str();
   cmd->add_option("--mean-edge-m", a->mean_edge_m, "Target mean edge of the meshes (m)")->capture_default_str();
-  cmd->add_option("--posture", a->posture, "supine (gravity -y), upright (gravity -z) or none")->capture_default_str();
+  cmd->add_option("--posture", a->posture,
+                  "supine (gravity -y), upright (gravity -z) or none. The rest shape is balanced only without "
+                  "gravity: under supine or upright gravity the dome and the ribs sag and the run may stop early")
+      ->capture_default_str();
   cmd->add_option("--duration-s", a->duration_s, "Simulated duration (s)")->capture_default_str();
   cmd->add_option("--period-s", a->period_s, "Breathing period (s)")->capture_default_str();
   cmd->add_option("--contraction-s", a->contraction_s, "Diaphragm contraction phase (s)")->capture_default_str();
