@@ -60,6 +60,17 @@ TEST_F(TrunkPhantomCli, WritesTheDocumentedParts) {
   ASSERT_EQ(scene["compartments"].size(), 1u);
   EXPECT_EQ(scene["compartments"][0]["name"], "abdomen_compartment");
   EXPECT_EQ(scene["compartments"][0]["regions"], Json::array({"diaphragm", "abdomen"}));
+  // Deterministic: the same parameters give the same files, byte for byte.
+  std::string again;
+  ASSERT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/again' --mean-edge-m 0.02 --ribs 5", &again), 0) << again;
+  auto bytes = [](const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  for (const char* file : {"scene.json", "diaphragm.ply", "abdomen.ply", "lungs.ply", "skin.ply", "rib_L03.ply"})
+    EXPECT_EQ(bytes(dir_ + "/" + file), bytes(dir_ + "/again/" + file)) << file;
   // The abdominal wall: posterior part fixed, the rest held by LAFs.
   ASSERT_EQ(scene["loads"].size(), 1u);
   EXPECT_EQ(scene["loads"][0]["type"], "laf");
