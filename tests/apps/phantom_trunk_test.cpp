@@ -82,6 +82,12 @@ TEST_F(TrunkPhantomCli, WritesTheDocumentedParts) {
   bad.clear();
   EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --wall-k-N-per-m -1", &bad), 2) << bad;
   EXPECT_NE(bad.find("--wall-k-N-per-m"), std::string::npos) << bad;
+  bad.clear();
+  EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --mean-edge-m 1e-5", &bad), 2) << bad;
+  EXPECT_NE(bad.find("--mean-edge-m"), std::string::npos) << bad;
+  bad.clear();
+  EXPECT_EQ(RunRespira("phantom trunk --out '" + dir_ + "/x' --width-m 0.05", &bad), 2) << bad;
+  EXPECT_NE(bad.find("--width-m: must be in [0.15, 0.6] m"), std::string::npos) << bad;
 }
 
 // The mean edge (m) of a mesh, as `respira info --json` reports it.

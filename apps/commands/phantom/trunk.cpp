@@ -5,6 +5,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -113,9 +114,23 @@ int RunTrunkPhantom(const TrunkArgs& a) {
                                   {"--tendon-k-N-per-m", a.tendon_k_N_per_m},
                                   {"--wall-k-N-per-m", a.wall_k_N_per_m}})
     if (!(k >= 0) || !std::isfinite(k)) throw data_io::IoError(option, "", "a stiffness must be finite and >= 0 (N/m)");
+  // Plausible human trunks (the rib ends stand 3 cm off the midline, so a
+  // narrower cage has no room for them).
+  for (const auto& [option, value, lo, hi] :
+       {std::tuple<const char*, double, double, double>{"--height-m", a.height_m, 0.3, 1.2},
+        {"--width-m", a.width_m, 0.15, 0.6},
+        {"--depth-m", a.depth_m, 0.1, 0.5}})
+    if (!(value >= lo && value <= hi)) {
+      char range[64];
+      std::snprintf(range, sizeof range, "must be in [%g, %g] m", lo, hi);
+      throw data_io::IoError(option, "", range);
+    }
   if (a.ribs < 2 || a.ribs > 24) throw data_io::IoError("--ribs", "", "the number of rib pairs must be in 2..24");
   if (a.mean_edge_m > 0.1 * a.depth_m)
     throw data_io::IoError("--mean-edge-m", "", "the mean edge must not exceed a tenth of the depth");
+  // Node counts grow as 1 / edge^2: 2 mm is about 350k nodes for an adult trunk.
+  if (a.mean_edge_m < 0.002 * std::max(1.0, a.height_m / 0.6))
+    throw data_io::IoError("--mean-edge-m", "", "the mean edge must be at least 2 mm (per 0.6 m of height)");
   const Eigen::Vector3d g = GravityForPosture(a.posture);
   const Json gravity = Json::array({g.x(), g.y(), g.z()});
   data_io::MakeDirectories(a.out);
