@@ -92,6 +92,8 @@ void Check(bool ok, const char* option, const std::string& what) {
 // not balanced: the rest pose is not an equilibrium there and nothing stops
 // the elbow, so the defaults over-flex (measured: past 170 deg) and the
 // forearm does not come back; lower --activation-peak for that posture.
+// Without gravity (none) nothing lowers the forearm: it stays flexed and the
+// run stopped (unstable at the biceps' distal tip) at 1.39 s (2026-12-13).
 int RunBicepsPhantom(const BicepsArgs& a) {
   auto finite_pos = [](double v) { return std::isfinite(v) && v > 0; };
   Check(finite_pos(a.mean_edge_m) && a.mean_edge_m <= 0.02 && a.mean_edge_m >= 0.002, "--mean-edge-m",
@@ -277,7 +279,10 @@ void AddBicepsPhantom(CLI::App& phantom, CommandRunner& run) {
       "biceps pulling a rigid forearm hinged at the elbow, a hand of rigid bones tied by elastic links; one "
       "contraction / relaxation cycle");
   cmd->add_option("--out", a->out, "Output directory (scene.json and the meshes, PLY in metres)")->required();
-  cmd->add_option("--posture", a->posture, "upright (gravity -z), supine (gravity -y) or none")
+  cmd->add_option("--posture", a->posture,
+                  "upright (gravity -z), supine (gravity -y) or none. Gravity lowers the forearm on relaxation: "
+                  "only upright is balanced (supine over-flexes; without gravity the forearm stays up and the "
+                  "run may stop early)")
       ->capture_default_str();
   cmd->add_option("--mean-edge-m", a->mean_edge_m, "Target edge of the biceps mesh (m), 0.002..0.02")
       ->capture_default_str();
