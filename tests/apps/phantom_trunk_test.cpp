@@ -98,7 +98,7 @@ double MeanEdge(const std::string& mesh) {
 }
 
 // The default trunk (no options: mean edge <= 10 mm, 1 ms step, one 4 s
-// breath), end to end. Measured (2026-12-13, 14.6k nodes): apex down 20.0 mm
+// breath), end to end. Measured (2026-12-13, 14.1k nodes): apex down 20.0 mm
 // at 1.5 s and back to 0.17 mm (0.9%); anterior abdominal wall out 3.5 mm
 // and back; anterior end of the lowest rib up 10.4 mm, of the middle rib
 // 3.8 mm; tidal volume 0.50 L, 0.03 L above rest at 4 s; compartment

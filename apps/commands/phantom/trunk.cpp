@@ -72,11 +72,13 @@ std::string RibName(int side, int i) {
 //    rim-to-apex fibres (rims: the dome's boundary and the ring within 0.2 of
 //    the apex in normalised radius) with a periodic activation; the apex
 //    ring hangs by soft links from a fixed "mediastinum" box (the central
-//    tendon's attachment to the pericardium), which gives the dome its
-//    recoil: the ring-based shape memory alone hardly resists a flattened
-//    dome (without these links the apex stayed down after relaxation);
+//    tendon's attachment to the pericardium), which gives the dome's centre
+//    its recoil: the ring-based shape memory alone hardly resists a
+//    flattened dome (without these links the apex stayed 4.7 mm, 22% of its
+//    descent, down after relaxation);
 //  - abdomen: elastic, closing the dome from below (shared rim vertices),
-//    its pelvic floor (lowest 3 cm) fixed; compartment
+//    its pelvic floor (lowest 3 cm) and posterior wall fixed, the rest of its
+//    wall held by LAFs towards its rest shape (see below); compartment
 //    "abdomen_compartment" = diaphragm + abdomen, incompressible;
 //  - layers: "lungs" (a closed surface above the dome inside the ribs,
 //    following the ribs and the diaphragm, each node at its rest distance;
@@ -93,7 +95,7 @@ std::string RibName(int side, int i) {
 // memory and the soft tendon links, slides posteriorly by centimetres; the
 // lung layer then folds and the run stops at about 3 s (measured
 // 2026-12-13). A gravity-loaded rest state is future work.
-// Measured with the defaults (2026-12-13; 14.6k nodes: 2864 cavity, 3152
+// Measured with the defaults (2026-12-13; 14.1k nodes: 2864 cavity, 3168
 // rigid, lungs 2647, skin 5423; 1 ms step, one 4 s breath): apex down
 // 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
 // 3.5 mm and back; anterior end of the lowest rib up 10.4 mm, of the middle
@@ -278,8 +280,8 @@ int RunTrunkPhantom(const TrunkArgs& a) {
   }
   // The central tendon hangs from the mediastinum (pericardium): a fixed
   // rigid box 6 cm above the apex, elastic links from the apex ring to it.
-  // They give the dome its recoil on relaxation (the shape memory alone is
-  // local and hardly resists a flattened dome).
+  // They give the dome's centre its recoil on relaxation (the shape memory
+  // alone is local and hardly resists a flattened dome).
   {
     Eigen::MatrixX3d path(2, 3);
     path << 0, -0.02, dome_h + 0.06, 0, 0.02, dome_h + 0.06;
@@ -453,7 +455,7 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--damping-time-s", a->damping_time_s, "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
   cmd->add_option("--time-step-s", a->time_step_s,
-                  "Time step (s); default (0): 1 ms, or less where the diaphragm fibres or the critical time step need it")
+                  "Time step (s); default (0): 1 ms, or the critical time step at rest if that is smaller")
       ->capture_default_str();
   cmd->callback([a, &run] { run = [a] { return RunTrunkPhantom(*a); }; });
 }
