@@ -271,14 +271,9 @@ bool DiaphragmOptions::IsValid(std::string* why) const {
   if (have_threshold && !std::isfinite(threshold)) return fail("threshold: must be finite");
   if (!(max_gap_m > 0) || !std::isfinite(max_gap_m)) return fail("max_gap_m: must be finite and > 0");
   if (!(min_up_component >= -1 && min_up_component < 1)) return fail("min_up_component: must be in [-1, 1)");
-  if (!(indicator_sigma_m >= 0) || !std::isfinite(indicator_sigma_m))
-    return fail("indicator_sigma_m: must be finite and >= 0");
-  if (mesh_smoothing_iterations < 0 || mesh_smoothing_iterations > 10000)
-    return fail("mesh_smoothing_iterations: must be in [0, 10000]");
-  if (!(mesh_smoothing_pass_band > 0 && mesh_smoothing_pass_band <= 2))
-    return fail("mesh_smoothing_pass_band: must be in (0, 2]");
-  if (!(target_edge_length_m >= 0) || !std::isfinite(target_edge_length_m))
-    return fail("target_edge_length_m: must be finite and >= 0");
+  const std::string problem = internal::SurfaceProcessingProblem(indicator_sigma_m, mesh_smoothing_iterations,
+                                                                 mesh_smoothing_pass_band, target_edge_length_m);
+  if (!problem.empty()) return fail(problem);
   if (!(min_piece_area_m2 >= 0) || !std::isfinite(min_piece_area_m2))
     return fail("min_piece_area_m2: must be finite and >= 0");
   if (!(apex_fit_band_m >= 0) || !std::isfinite(apex_fit_band_m))

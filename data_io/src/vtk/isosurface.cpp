@@ -323,6 +323,19 @@ Mesh DecimateMesh(const Mesh& mesh, double target_edge_length_m) {
   return out;
 }
 
+std::string SurfaceProcessingProblem(double indicator_sigma_m, int mesh_smoothing_iterations,
+                                     double mesh_smoothing_pass_band, double target_edge_length_m) {
+  if (!(indicator_sigma_m >= 0) || !std::isfinite(indicator_sigma_m))
+    return "indicator_sigma_m: must be finite and >= 0";
+  if (mesh_smoothing_iterations < 0 || mesh_smoothing_iterations > 10000)
+    return "mesh_smoothing_iterations: must be in [0, 10000]";
+  if (!(mesh_smoothing_pass_band > 0 && mesh_smoothing_pass_band <= 2))
+    return "mesh_smoothing_pass_band: must be in (0, 2]";
+  if (!(target_edge_length_m >= 0) || !std::isfinite(target_edge_length_m))
+    return "target_edge_length_m: must be finite and >= 0";
+  return "";
+}
+
 double MeshArea_m2(const Mesh& m) {
   double a = 0;
   for (Eigen::Index t = 0; t < m.F.rows(); ++t) {
@@ -383,14 +396,9 @@ bool IsoSurfaceOptions::IsValid(std::string* why) const {
   if (!labels.empty() && have_threshold) return fail("labels/threshold: give labels or a threshold, not both");
   if (have_threshold && !std::isfinite(threshold)) return fail("threshold: must be finite");
   if (frame < 0) return fail("frame: must be >= 0");
-  if (!(indicator_sigma_m >= 0) || !std::isfinite(indicator_sigma_m))
-    return fail("indicator_sigma_m: must be finite and >= 0");
-  if (mesh_smoothing_iterations < 0 || mesh_smoothing_iterations > 10000)
-    return fail("mesh_smoothing_iterations: must be in [0, 10000]");
-  if (!(mesh_smoothing_pass_band > 0 && mesh_smoothing_pass_band <= 2))
-    return fail("mesh_smoothing_pass_band: must be in (0, 2]");
-  if (!(target_edge_length_m >= 0) || !std::isfinite(target_edge_length_m))
-    return fail("target_edge_length_m: must be finite and >= 0");
+  const std::string problem = internal::SurfaceProcessingProblem(indicator_sigma_m, mesh_smoothing_iterations,
+                                                                 mesh_smoothing_pass_band, target_edge_length_m);
+  if (!problem.empty()) return fail(problem);
   return true;
 }
 

@@ -43,6 +43,12 @@ Eigen::Vector3d VoxelEdges_m(const Volume& volume);
 Mesh ExtractRegionSurface(const Volume& volume, int64_t frame, const RegionSpec& region,
                           bool pad, double sigma_m, int64_t* region_voxels);
 
+// The checks that IsoSurfaceOptions and DiaphragmOptions share (the
+// indicator smoothing, the mesh smoothing and the decimation target): "" if
+// all are valid, else "field: problem".
+std::string SurfaceProcessingProblem(double indicator_sigma_m, int mesh_smoothing_iterations,
+                                     double mesh_smoothing_pass_band, double target_edge_length_m);
+
 // vtkWindowedSincPolyDataFilter (iterations > 0) on a world-space mesh.
 Mesh SmoothMesh(const Mesh& mesh, int iterations, double pass_band);
 // vtkQuadricDecimation towards a mean edge length (no-op if <= current).
