@@ -421,22 +421,16 @@ TEST(SceneLaf, BuildsOneActuatorPerElementTowardsItsRestPosition) {
   EXPECT_NEAR(s.model.x(2, e), 1e-3 * std::cos(omega * 0.01), 1e-8);
 }
 
-TEST(SceneLaf, BadStiffnessNamesTheField) {
-  const std::string head = R"({"format": "respira-scene", "version": 1, "simulation": {"time_step_s": 1e-3, "duration_s": 0.01},
-    "regions": [{"name": "p", "mesh": {"vertices": [[0,0,0],[1,0,0],[0,1,0]], "triangles": [[0,1,2]], "units": "m"},
-                 "mass_kg": 1, "k_elasticity_N_per_m": 0}], "loads": [)";
-  auto error = [&](const std::string& load) {
-    try {
-      ParseScene(head + load + "]}", "scene.json", "");
-    } catch (const IoError& err) {
-      return std::string(err.what());
-    }
-    return std::string();
+TEST_F(SceneTest, LafLoadWithBadStiffnessNamesTheField) {
+  auto error = [&](const char* load) {
+    Json j = scene_;
+    j["loads"] = Json::array({Json::parse(load)});
+    return Error(j);
   };
-  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "p"}, "k_N_per_m": -1})").find("/loads/0/k_N_per_m"),
+  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "ball"}, "k_N_per_m": -1})").find("/loads/0/k_N_per_m"),
             std::string::npos);
-  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "p"}})").find("exactly one of"), std::string::npos);
-  EXPECT_NE(error(R"({"type": "spring", "elements": {"region": "p"}})").find("or laf"), std::string::npos);
+  EXPECT_NE(error(R"({"type": "laf", "elements": {"region": "ball"}})").find("exactly one of"), std::string::npos);
+  EXPECT_NE(error(R"({"type": "spring", "elements": {"region": "ball"}})").find("or laf"), std::string::npos);
 }
 
 }  // namespace
