@@ -28,6 +28,15 @@ option(RESPIRA_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitize
 # libFuzzer; see fuzz/CMakeLists.txt and scripts/fuzz.sh.
 option(RESPIRA_FUZZ "Build only the parser libraries and the libFuzzer targets (clang)" OFF)
 
+# ccache, when installed, makes rebuilds and parallel work trees cheap (the
+# PCL and VTK translation units take 10-15 s each). Off with -DRESPIRA_CCACHE=OFF.
+option(RESPIRA_CCACHE "Use ccache when it is installed" ON)
+find_program(RESPIRA_CCACHE_PROGRAM ccache)
+if(RESPIRA_CCACHE AND RESPIRA_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${RESPIRA_CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${RESPIRA_CCACHE_PROGRAM})
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RespiraHelpers)
 

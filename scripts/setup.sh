@@ -3,7 +3,7 @@
 # Run as root on a fresh machine; a no-op when everything is there.
 set -euo pipefail
 PACKAGES=(
-  cmake ninja-build g++ make pkg-config git
+  cmake ninja-build g++ make pkg-config git ccache
   clang libclang-rt-14-dev          # libFuzzer and sanitizer runtimes (clang only recommends it)
   libeigen3-dev libceres-dev libpcl-dev libvtk9-dev libcgal-dev libopencv-dev
   libnifti2-dev zlib1g-dev
