@@ -76,6 +76,7 @@ endif()
 
 add_subdirectory(sim)
 add_subdirectory(data_io)
+add_subdirectory(phantoms)
 
 find_package(Ceres 2 REQUIRED)
 find_package(CLI11 REQUIRED)

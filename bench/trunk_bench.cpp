@@ -1,51 +1,31 @@
 // Speed of the generic trunk (`respira phantom trunk`, issue 3): steps per
 // second of the whole model and the ratio of simulated time to wall time,
-// single-threaded. The scene is written by the respira program (RESPIRA_CLI)
-// into a temporary directory at start-up, then loaded with data_io::LoadScene
-// exactly as `respira simulate` does; stepping starts from rest and runs on
-// through the breathing cycle (the activation is periodic).
+// single-threaded. The scene is built in-process by the phantoms library
+// (phantoms::MakeTrunkPhantom) and loaded from memory exactly as
+// `respira simulate` loads the written files; stepping starts from rest and
+// runs on through the breathing cycle (the activation is periodic).
 // Issue 3's target: the default trunk (mean edge <= 10 mm) at least 2x faster
 // than real time on one core with a 1 ms step (real_time_ratio >= 2).
 //   build/bench/trunk_bench --benchmark_counters_tabular=true
 // Arguments: mean edge in mm (10 = default trunk, 20 = coarse).
 #include <benchmark/benchmark.h>
 
-#include <unistd.h>
-
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
-#include <filesystem>
 #include <map>
-#include <string>
 
 #include "respira/data_io/scene.h"
+#include "respira/phantoms/trunk.h"
 #include "respira/sim/simulator.h"
-
-#ifndef RESPIRA_CLI
-#error "trunk_bench needs RESPIRA_CLI (the path of the respira program)"
-#endif
 
 namespace {
 
-namespace fs = std::filesystem;
-
-// The scene for a mean edge of `edge_mm`, written once per process.
+// The scene for a mean edge of `edge_mm`, built once per process.
 const respira::data_io::Scene& TrunkScene(int edge_mm) {
   static std::map<int, respira::data_io::Scene> scenes;
   auto it = scenes.find(edge_mm);
   if (it != scenes.end()) return it->second;
-  const fs::path dir = fs::temp_directory_path() /
-                       ("respira_trunk_bench_" + std::to_string(::getpid()) + "_" + std::to_string(edge_mm));
-  const std::string cmd = std::string("'") + RESPIRA_CLI + "' phantom trunk --out '" + dir.string() +
-                          "' --mean-edge-m " + std::to_string(edge_mm * 1e-3) + " > /dev/null";
-  if (std::system(cmd.c_str()) != 0) {
-    std::fprintf(stderr, "trunk_bench: '%s' failed\n", cmd.c_str());
-    std::exit(1);
-  }
-  respira::data_io::Scene scene = respira::data_io::LoadScene((dir / "scene.json").string());
-  fs::remove_all(dir);
-  return scenes.emplace(edge_mm, std::move(scene)).first->second;
+  respira::phantoms::TrunkOptions options;
+  options.mean_edge_m = edge_mm * 1e-3;
+  return scenes.emplace(edge_mm, respira::phantoms::MakeTrunkPhantom(options).scene.Load()).first->second;
 }
 
 void BM_TrunkStep(benchmark::State& state) {

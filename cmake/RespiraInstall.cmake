@@ -6,8 +6,11 @@ install(TARGETS ${_targets} EXPORT respiraTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(_m sim data_io registration calibration)
-  install(DIRECTORY ${PROJECT_SOURCE_DIR}/${_m}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# A module may have no public headers yet (git keeps no empty include/).
+foreach(_m sim data_io phantoms registration calibration)
+  if(IS_DIRECTORY ${PROJECT_SOURCE_DIR}/${_m}/include)
+    install(DIRECTORY ${PROJECT_SOURCE_DIR}/${_m}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  endif()
 endforeach()
 install(EXPORT respiraTargets NAMESPACE respira:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/respira)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/respiraConfig.cmake.in

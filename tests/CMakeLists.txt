@@ -28,6 +28,7 @@ respira_test_folder(respira_sim_tests ${CMAKE_CURRENT_SOURCE_DIR}/sim respira::s
 foreach(area common mesh nifti markers vtk scene)
   respira_test_folder(respira_data_io_${area}_tests ${CMAKE_CURRENT_SOURCE_DIR}/data_io/${area} respira_data_io_${area})
 endforeach()
+respira_test_folder(respira_phantoms_tests ${CMAKE_CURRENT_SOURCE_DIR}/phantoms respira::phantoms)
 respira_test_folder(respira_registration_tests ${CMAKE_CURRENT_SOURCE_DIR}/registration respira::registration)
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 # Command-line tests run the built program; they need it built first.

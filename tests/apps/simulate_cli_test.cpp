@@ -68,7 +68,7 @@ TEST_F(Cli, PhantomSphere642SimulatesEndToEnd) {
   ASSERT_TRUE(fs::exists(Path("sphere/scene.json")));
   ASSERT_TRUE(fs::exists(Path("sphere/sphere.ply")));
   const Json scene = Json::parse(Read(Path("sphere/scene.json")));
-  EXPECT_EQ(scene["regions"][0]["mesh"]["units"], "mm");
+  EXPECT_EQ(scene["regions"][0]["mesh"]["units"], "m");  // issue 8 item 6: every phantom writes metres
   const double dt = scene["simulation"]["time_step_s"].get<double>();
   EXPECT_GT(dt, 0.0);
 
@@ -95,7 +95,7 @@ TEST_F(Cli, PhantomSphere642SimulatesEndToEnd) {
   const double v_end = s["final_volumes_m3"]["compartments"]["sphere"].get<double>();
   const double v_target = s["target_volumes_m3"]["sphere"].get<double>();
   EXPECT_NEAR(v_end / v_target, 1.0, 1e-9);
-  // The mesh was in mm: the volume is that of a 50 mm sphere (inscribed polyhedron, within 1%).
+  // The volume is that of a 50 mm sphere (inscribed polyhedron, within 1%).
   EXPECT_NEAR(v_target, 4.0 / 3 * M_PI * 0.05 * 0.05 * 0.05, 0.01 * v_target);
 
   // Every monitor sample keeps the volume, while the push really moved the patch.

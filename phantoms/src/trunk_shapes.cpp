@@ -1,4 +1,4 @@
-#include "respira/sim/trunk_shapes.h"
+#include "respira/phantoms/trunk_shapes.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,9 @@
 
 #include <Eigen/Geometry>
 
-namespace respira::sim {
+namespace respira::phantoms {
+
+using sim::MeshVolume;
 
 void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, Eigen::MatrixX3d* V, MatrixX3i* F) {
   const int P = static_cast<int>(path.rows());
@@ -42,6 +44,14 @@ void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, 
   F->row(f++) << e + 0, e + 2, e + 3;
   if (MeshVolume(*V, *F) < 0)
     for (int i = 0; i < F->rows(); ++i) std::swap((*F)(i, 1), (*F)(i, 2));
+}
+
+void MakeStraightBoxTube(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double width_m, double height_m,
+                         Eigen::MatrixX3d* V, MatrixX3i* F) {
+  Eigen::MatrixX3d path(2, 3);
+  path.row(0) = from.transpose();
+  path.row(1) = to.transpose();
+  MakeBoxTube(path, width_m, height_m, V, F);
 }
 
 Eigen::MatrixX3d RibCentreLine(double A_m, double B_m, double z_posterior_m, double drop_m, double gap_rad, int side,
@@ -367,4 +377,4 @@ double MeanEdgeLength(const Eigen::MatrixX3d& V, const MatrixX3i& F) {
   return edges.empty() ? 0.0 : sum / static_cast<double>(edges.size());
 }
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

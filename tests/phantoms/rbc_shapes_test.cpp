@@ -1,13 +1,14 @@
 // MakeEvansFungCell against the Evans & Fung (1972) profile integrated
 // numerically here, with the published constants written independently in
 // micrometres (C0 = 0.81, C2 = 7.83, C4 = -4.39 um at D = 7.82 um).
-#include "respira/sim/shapes.h"
+#include "respira/phantoms/rbc_shapes.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-namespace respira::sim {
+namespace respira::phantoms {
+using namespace respira::sim;
 namespace {
 
 constexpr double kD_um = 7.82;
@@ -91,4 +92,4 @@ TEST(EvansFungCell, ClosedOrientedWithDiameterVolumeAreaThickness) {
 }
 
 }  // namespace
-}  // namespace respira::sim
+}  // namespace respira::phantoms

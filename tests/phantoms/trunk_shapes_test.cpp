@@ -1,6 +1,6 @@
 // The trunk's geometry generators (sim/trunk_shapes.h): closed, oriented
 // surfaces where promised, the documented positions, and determinism.
-#include "respira/sim/trunk_shapes.h"
+#include "respira/phantoms/trunk_shapes.h"
 
 #include <gtest/gtest.h>
 
@@ -17,7 +17,7 @@ TEST(TrunkShapes, BoxTubeIsClosedOrientedWithTheBoxVolume) {
   path << 0, 0, 0, 0.05, 0, 0, 0.1, 0, 0;  // straight, 0.1 m long
   Eigen::MatrixX3d V;
   MatrixX3i F;
-  respira::sim::MakeBoxTube(path, 0.02, 0.01, &V, &F);
+  respira::phantoms::MakeBoxTube(path, 0.02, 0.01, &V, &F);
   EXPECT_EQ(V.rows(), 12);
   EXPECT_EQ(F.rows(), 8 * 2 + 4);
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
@@ -29,7 +29,7 @@ TEST(TrunkShapes, BoxTubeIsClosedOrientedWithTheBoxVolume) {
 
 TEST(TrunkShapes, RibCentreLineRunsFromSpineToSternumSlopingDown) {
   const double A = 0.15, B = 0.1, z0 = 0.2, drop = 0.06, gap = std::asin(0.03 / A);
-  const Eigen::MatrixX3d P = respira::sim::RibCentreLine(A, B, z0, drop, gap, -1, 0.01);
+  const Eigen::MatrixX3d P = respira::phantoms::RibCentreLine(A, B, z0, drop, gap, -1, 0.01);
   ASSERT_GE(P.rows(), 3);
   EXPECT_NEAR(P(0, 0), -0.03, 1e-12);  // posterior end, left side, next to the spine
   EXPECT_NEAR(P(0, 1), -B * std::cos(gap), 1e-12);
@@ -49,7 +49,7 @@ TEST(TrunkShapes, RibCentreLineRunsFromSpineToSternumSlopingDown) {
 TEST(TrunkShapes, DomeAndAbdomenCloseOneSurfaceSharingTheRim) {
   Eigen::MatrixX3d V;
   MatrixX3i Fd, Fa;
-  respira::sim::MakeDomeAbdomen(0.02, 0.14, 0.09, 0.0, 0.07, 0.27, &V, &Fd, &Fa);
+  respira::phantoms::MakeDomeAbdomen(0.02, 0.14, 0.09, 0.0, 0.07, 0.27, &V, &Fd, &Fa);
   MatrixX3i F(Fd.rows() + Fa.rows(), 3);
   F << Fd, Fa;
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
@@ -64,19 +64,19 @@ TEST(TrunkShapes, DomeAndAbdomenCloseOneSurfaceSharingTheRim) {
   Eigen::MatrixX3d Vd, Va;
   MatrixX3i Fd2, Fa2;
   std::vector<int> od, oa;
-  respira::sim::ExtractSubmesh(V, Fd, &Vd, &Fd2, &od);
-  respira::sim::ExtractSubmesh(V, Fa, &Va, &Fa2, &oa);
+  respira::phantoms::ExtractSubmesh(V, Fd, &Vd, &Fd2, &od);
+  respira::phantoms::ExtractSubmesh(V, Fa, &Va, &Fa2, &oa);
   std::vector<int> rim_d, rim_a;
-  for (int v : respira::sim::BoundaryVertices(Fd2, static_cast<int>(Vd.rows()))) rim_d.push_back(od[v]);
-  for (int v : respira::sim::BoundaryVertices(Fa2, static_cast<int>(Va.rows()))) rim_a.push_back(oa[v]);
+  for (int v : respira::phantoms::BoundaryVertices(Fd2, static_cast<int>(Vd.rows()))) rim_d.push_back(od[v]);
+  for (int v : respira::phantoms::BoundaryVertices(Fa2, static_cast<int>(Va.rows()))) rim_a.push_back(oa[v]);
   EXPECT_FALSE(rim_d.empty());
   EXPECT_EQ(rim_d, rim_a);
   EXPECT_EQ(Vd.rows() + Va.rows() - static_cast<int>(rim_d.size()), V.rows());
   for (int v : rim_d) EXPECT_NEAR(V(v, 2), 0.0, 1e-15);  // the rim is the equator ring, z = z_rim
   // Mean edge near the request on both parts (the mapped icosphere this
   // replaced had a 3.9 mm dome and a 6.7 mm abdomen for 10 mm).
-  EXPECT_NEAR(respira::sim::MeanEdgeLength(Vd, Fd2) / 0.02, 1.0, 0.1);
-  EXPECT_NEAR(respira::sim::MeanEdgeLength(Va, Fa2) / 0.02, 1.0, 0.1);
+  EXPECT_NEAR(respira::phantoms::MeanEdgeLength(Vd, Fd2) / 0.02, 1.0, 0.1);
+  EXPECT_NEAR(respira::phantoms::MeanEdgeLength(Va, Fa2) / 0.02, 1.0, 0.1);
 }
 
 // Triangle quality of a ring mesh: the smallest angle (rad) of all faces.
@@ -95,7 +95,7 @@ TEST(TrunkShapes, MappedSphereRingsMeshTheUnitSphereEvenly) {
   MatrixX3i F;
   std::vector<double> t;
   const auto identity = [](const Eigen::Vector3d& u) { return u; };
-  respira::sim::MakeMappedSphereRings(identity, 0.1, &V, &F, &t);
+  respira::phantoms::MakeMappedSphereRings(identity, 0.1, &V, &F, &t);
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
   EXPECT_TRUE(topo.closed);
   EXPECT_TRUE(topo.oriented);
@@ -104,7 +104,7 @@ TEST(TrunkShapes, MappedSphereRingsMeshTheUnitSphereEvenly) {
   // 4/3 pi (chord error ~ edge^2 / 8 relative per face).
   EXPECT_LT(respira::sim::MeshVolume(V, F), 4.0 / 3 * M_PI);
   EXPECT_GT(respira::sim::MeshVolume(V, F), 0.98 * 4.0 / 3 * M_PI);
-  EXPECT_NEAR(respira::sim::MeanEdgeLength(V, F) / 0.1, 1.0, 0.08);
+  EXPECT_NEAR(respira::phantoms::MeanEdgeLength(V, F) / 0.1, 1.0, 0.08);
   // No sliver anywhere (the worst angles are at the zips of rings whose counts differ).
   EXPECT_GT(SmallestAngle(V, F), 20.0 * M_PI / 180);  // measured 24.8 degrees
   ASSERT_EQ(t.size(), static_cast<size_t>(V.rows()));
@@ -119,24 +119,24 @@ TEST(TrunkShapes, MappedSphereRingsMeshTheUnitSphereEvenly) {
 }
 
 TEST(TrunkShapes, CageSemiAxesInterpolatesBetweenRibs) {
-  respira::sim::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.2, 0.1}, 0.06};
+  respira::phantoms::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.2, 0.1}, 0.06};
   double A, B;
-  respira::sim::CageSemiAxes(cage, -M_PI / 2, 0.15, &A, &B);  // posterior, halfway
+  respira::phantoms::CageSemiAxes(cage, -M_PI / 2, 0.15, &A, &B);  // posterior, halfway
   EXPECT_NEAR(A, 0.12, 1e-12);
   EXPECT_NEAR(B, 0.09, 1e-12);
-  respira::sim::CageSemiAxes(cage, M_PI / 2, 0.15 - 0.06, &A, &B);  // anterior: 0.06 lower
+  respira::phantoms::CageSemiAxes(cage, M_PI / 2, 0.15 - 0.06, &A, &B);  // anterior: 0.06 lower
   EXPECT_NEAR(A, 0.12, 1e-12);
-  respira::sim::CageSemiAxes(cage, 0.0, 1.0, &A, &B);  // above the top rib
+  respira::phantoms::CageSemiAxes(cage, 0.0, 1.0, &A, &B);  // above the top rib
   EXPECT_EQ(A, 0.10);
-  respira::sim::CageSemiAxes(cage, 0.0, -1.0, &A, &B);  // below the lowest
+  respira::phantoms::CageSemiAxes(cage, 0.0, -1.0, &A, &B);  // below the lowest
   EXPECT_EQ(B, 0.11);
 }
 
 TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
-  respira::sim::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
+  respira::phantoms::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
   Eigen::MatrixX3d V;
   MatrixX3i F;
-  respira::sim::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
+  respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
   const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
   EXPECT_EQ(topo.boundary_edges, 0);
   EXPECT_TRUE(topo.oriented);
@@ -147,12 +147,12 @@ TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
   }
   Eigen::MatrixX3d Vs;
   MatrixX3i Fs;
-  respira::sim::MakeSkinSurface(0.12, 0.08, 0.0, 0.27, 0.3, 0.03, cage, 0.01, 0.02, &Vs, &Fs);
+  respira::phantoms::MakeSkinSurface(0.12, 0.08, 0.0, 0.27, 0.3, 0.03, cage, 0.01, 0.02, &Vs, &Fs);
   const auto st = respira::sim::AnalyzeSurface(Fs, static_cast<int>(Vs.rows()));
   EXPECT_EQ(st.non_manifold_edges, 0);
   EXPECT_TRUE(st.oriented);
   EXPECT_GT(st.boundary_edges, 0);
-  for (int v : respira::sim::BoundaryVertices(Fs, static_cast<int>(Vs.rows()))) EXPECT_NEAR(Vs(v, 2), 0.3, 1e-12);
+  for (int v : respira::phantoms::BoundaryVertices(Fs, static_cast<int>(Vs.rows()))) EXPECT_NEAR(Vs(v, 2), 0.3, 1e-12);
   EXPECT_NEAR(Vs.col(2).minCoeff(), -0.28, 1e-12);
   // Outward: the bottom pole's fan faces point down.
   const Eigen::Vector3d a = Vs.row(Fs(0, 0)), b = Vs.row(Fs(0, 1)), c = Vs.row(Fs(0, 2));
@@ -162,15 +162,15 @@ TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
 TEST(TrunkShapes, MeanEdgeAndDeterminism) {
   Eigen::MatrixX3d V1, V2;
   MatrixX3i Fd1, Fa1, Fd2, Fa2;
-  respira::sim::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V1, &Fd1, &Fa1);
-  respira::sim::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V2, &Fd2, &Fa2);
+  respira::phantoms::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V1, &Fd1, &Fa1);
+  respira::phantoms::MakeDomeAbdomen(0.03, 0.14, 0.09, 0.0, 0.07, 0.27, &V2, &Fd2, &Fa2);
   EXPECT_EQ(V1, V2);
   EXPECT_EQ(Fd1, Fd2);
   Eigen::MatrixX3d V(3, 3);
   V << 0, 0, 0, 3, 0, 0, 0, 4, 0;
   MatrixX3i F(1, 3);
   F << 0, 1, 2;
-  EXPECT_NEAR(respira::sim::MeanEdgeLength(V, F), 4.0, 1e-12);  // (3 + 4 + 5) / 3
+  EXPECT_NEAR(respira::phantoms::MeanEdgeLength(V, F), 4.0, 1e-12);  // (3 + 4 + 5) / 3
 }
 
 }  // namespace

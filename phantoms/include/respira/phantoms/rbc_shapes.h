@@ -6,7 +6,9 @@
 
 #include "respira/sim/geometry.h"
 
-namespace respira::sim {
+namespace respira::phantoms {
+
+using sim::MatrixX3i;
 
 // Evans & Fung (1972, Microvasc. Res. 4:335) mean shape of the human red
 // blood cell: with x = 2 rho / D (rho: distance to the axis of symmetry, z),
@@ -40,4 +42,4 @@ double EvansFungHalfThickness(double rho_m, double diameter_m);
 // Preconditions: subdivisions >= 0, diameter_m > 0.
 void MakeEvansFungCell(int subdivisions, double diameter_m, Eigen::MatrixX3d* V, MatrixX3i* F);
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

@@ -1,9 +1,11 @@
-#include "respira/sim/shapes.h"
+#include "respira/phantoms/rbc_shapes.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace respira::sim {
+namespace respira::phantoms {
+
+using sim::MakeIcosphere;
 
 namespace {
 double EvansFungFactor(double r2) {
@@ -32,4 +34,4 @@ void MakeEvansFungCell(int subdivisions, double diameter_m, Eigen::MatrixX3d* V,
   }
 }
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

@@ -10,7 +10,9 @@
 
 #include "respira/sim/geometry.h"
 
-namespace respira::sim {
+namespace respira::phantoms {
+
+using sim::MatrixX3i;
 
 // A closed tube of rectangular cross-section (width_m along the in-plane
 // normal n1 = normalize(t x ref), height_m along n2 = n1 x t, with t the
@@ -20,6 +22,10 @@ namespace respira::sim {
 // (checked by the signed volume). Preconditions: #P >= 2, consecutive points
 // distinct, width_m, height_m > 0.
 void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, Eigen::MatrixX3d* V, MatrixX3i* F);
+
+// MakeBoxTube along the straight segment from `from` to `to` (m).
+void MakeStraightBoxTube(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double width_m, double height_m,
+                         Eigen::MatrixX3d* V, MatrixX3i* F);
 
 // Points of one rib's centre line: the half ellipse x = side A cos(psi),
 // y = B sin(psi), psi from -pi/2 + gap_rad (posterior, next to the spine) to
@@ -111,4 +117,4 @@ std::vector<int> BoundaryVertices(const MatrixX3i& F, int num_vertices);
 // Mean edge length (m) over the unique edges of F.
 double MeanEdgeLength(const Eigen::MatrixX3d& V, const MatrixX3i& F);
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

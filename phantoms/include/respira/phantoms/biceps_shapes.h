@@ -9,7 +9,9 @@
 
 #include "respira/sim/geometry.h"
 
-namespace respira::sim {
+namespace respira::phantoms {
+
+using sim::MatrixX3i;
 
 // A closed spindle (fusiform muscle) around the straight axis from
 // proximal_m to distal_m: n_rings rings of n_around vertices at
@@ -36,4 +38,4 @@ void MakeSpindle(const Eigen::Vector3d& proximal_m, const Eigen::Vector3d& dista
 // one region made of several closed components (a bone and its tuberosity).
 void AppendMesh(const Eigen::MatrixX3d& V2, const MatrixX3i& F2, Eigen::MatrixX3d* V, MatrixX3i* F);
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

@@ -1,4 +1,4 @@
-#include "respira/sim/biceps_shapes.h"
+#include "respira/phantoms/biceps_shapes.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <Eigen/Geometry>
 
-namespace respira::sim {
+namespace respira::phantoms {
 
 void MakeSpindle(const Eigen::Vector3d& proximal_m, const Eigen::Vector3d& distal_m, double end_radius_m,
                  double belly_radius_m, int n_rings, int n_around, Eigen::MatrixX3d* V, MatrixX3i* F,
@@ -73,4 +73,4 @@ void AppendMesh(const Eigen::MatrixX3d& V2, const MatrixX3i& F2, Eigen::MatrixX3
   F->bottomRows(F2.rows()) = F2.array() + static_cast<int>(nv);
 }
 
-}  // namespace respira::sim
+}  // namespace respira::phantoms

@@ -6,14 +6,14 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "respira/sim/biceps_shapes.h"
-#include "respira/sim/trunk_shapes.h"
+#include "respira/phantoms/biceps_shapes.h"
+#include "respira/phantoms/trunk_shapes.h"
 
 namespace {
 
 using respira::sim::AnalyzeSurface;
-using respira::sim::AppendMesh;
-using respira::sim::MakeSpindle;
+using respira::phantoms::AppendMesh;
+using respira::phantoms::MakeSpindle;
 using respira::sim::MatrixX3i;
 using respira::sim::MeshVolume;
 
@@ -92,9 +92,9 @@ TEST(BicepsShapes, AppendMeshKeepsBothClosedComponents) {
   MatrixX3i F, F2;
   Eigen::MatrixX3d path(2, 3);
   path << 0, 0, 0, 0, 0, -0.2;
-  respira::sim::MakeBoxTube(path, 0.04, 0.02, &V, &F);
+  respira::phantoms::MakeBoxTube(path, 0.04, 0.02, &V, &F);
   path << 0, 0.03, -0.02, 0, 0.03, -0.01;
-  respira::sim::MakeBoxTube(path, 0.01, 0.01, &V2, &F2);
+  respira::phantoms::MakeBoxTube(path, 0.01, 0.01, &V2, &F2);
   const double v1 = MeshVolume(V, F), v2 = MeshVolume(V2, F2);
   const Eigen::Index n1 = V.rows();
   AppendMesh(V2, F2, &V, &F);

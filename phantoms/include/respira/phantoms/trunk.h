@@ -1,0 +1,117 @@
+#pragma once
+// The generic trunk (`respira phantom trunk`, the source paper's Figure 4),
+// RAS, metres; z = 0 is the diaphragm rim. Geometry in trunk_shapes.h. Parts:
+//  - spine: fixed rigid box along z, posterior;
+//  - ribs: N pairs of free rigid box tubes along half ellipses from the spine
+//    to the front, sloping down anteriorly by 0.1 height, each hinged to the
+//    spine at its posterior end about the horizontal tangent of its neck
+//    (pump handle: elevation swings the anterior end up and forward); the
+//    anterior ends of the first min(7, N) pairs are tied by elastic links
+//    (the four end-cap vertices) to a free rigid sternum, the others to the
+//    rib above (the costal margin): the paper's "elastic joints along the
+//    sternum", which set the cage's stiffness;
+//  - diaphragm: a muscular dome (apex 0.12 height above the rim), its rim
+//    vertices tied by elastic links to the nearest rib, contracting along
+//    rim-to-apex fibres (rims: the dome's boundary and the ring within 0.2 of
+//    the apex in normalised radius) with a periodic activation; the apex
+//    ring hangs by soft links from a fixed "mediastinum" box (the central
+//    tendon's attachment to the pericardium), which gives the dome's centre
+//    its recoil: the ring-based shape memory alone hardly resists a
+//    flattened dome (without these links the apex stayed 4.7 mm, 22% of its
+//    descent, down after relaxation);
+//  - abdomen: elastic, closing the dome from below (shared rim vertices),
+//    its pelvic floor (lowest 3 cm) and posterior wall fixed, the rest of its
+//    wall held by LAFs towards its rest shape; compartment
+//    "abdomen_compartment" = diaphragm + abdomen, incompressible;
+//  - layers: "lungs" (a closed surface above the dome inside the ribs,
+//    following the ribs and the diaphragm, each node at its rest distance;
+//    lungs.volume_m3 is the lung volume) and "skin" (open at the neck,
+//    following the ribs, the sternum and the abdomen). A few layer nodes far
+//    from any followed surface (the lung apex, the skin over the sternum's
+//    top) fall back to the closest point when bound and are not placed
+//    exactly at their mesh position.
+//  - meshes: rings of near-equilateral triangles with a mean edge at most
+//    mean_edge_m (MakeMappedSphereRings and MakeSkinSurface).
+// Posture: none by default. Under gravity (supine, upright) the rest shape
+// is not an equilibrium (nothing pre-stresses it): in supine the free ribs
+// sag by about 8 mm and the dome, held against shear only by its local shape
+// memory and the soft tendon links, slides posteriorly by centimetres; the
+// lung layer then folds and the run stops at about 3 s (measured
+// 2026-12-13). A gravity-loaded rest state is future work.
+// Measured with the defaults (2026-12-13; 14.1k nodes: 2864 cavity, 3168
+// rigid, lungs 2647, skin 5423; 1 ms step, one 4 s breath): apex down
+// 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
+// 3.5 mm and back; anterior end of the lowest rib up 10.4 mm, of the middle
+// rib 3.8 mm; tidal volume 0.50 L (0.03 L above rest at 4 s); compartment
+// pressure up to 85 Pa; compartment volume constant to 2e-15 relative. On a
+// slow 8 s cycle (20 mm mesh) the volume/pressure loop's area is 0.98, 2.36
+// and 5.0 mJ for damping times 0.8, 0.2 and 0.05 s.
+#include <string>
+#include <vector>
+
+#include "respira/phantoms/phantom.h"
+
+namespace respira::phantoms {
+
+struct TrunkOptions {
+  double height_m = 0.6;      // pelvic floor to the top of the rib cage, [0.3, 1.2]
+  double width_m = 0.32;      // lateral extent of the lowest ribs, [0.15, 0.6]
+  double depth_m = 0.22;      // antero-posterior extent of the lowest ribs, [0.1, 0.5]
+  int ribs = 12;              // rib pairs, 2..24
+  double mean_edge_m = 0.01;  // at most depth / 10, at least 2 mm per 0.6 m of height
+  Posture posture = Posture::kNone;
+  double duration_s = 4.0;
+  double period_s = 4.0;
+  double contraction_s = 1.5;
+  double relaxation_s = 1.5;
+  double activation_peak = 1.0;
+  double diaphragm_k_N_per_m = 200.0;  // contraction LAF stiffness per fibre segment
+  double max_contraction = 0.3;
+  double abdomen_k_N_per_m = 5.0;  // abdomen shape memory per node
+  double diaphragm_k_elasticity_N_per_m = 5.0;
+  double sternum_link_k_N_per_m = 2000.0;  // each costal link (4 per rib end)
+  double rim_link_k_N_per_m = 5.0;         // each diaphragm rim link
+  double tendon_k_N_per_m = 2.3;           // all central tendon links together
+  double wall_k_N_per_m = 3000.0;          // all abdominal wall LAFs together
+  double damping_time_s = 0.2;
+  double time_step_s = 0.0;   // 0: 1 ms, or twice StableTimeStep if that is smaller
+  ProgressCallback progress;  // optional
+
+  bool IsValid(std::string* error) const;  // *error = "field: problem"
+};
+
+// A named vertex of a region's mesh.
+struct TrunkLandmark {
+  std::string name;
+  std::string region;
+  int vertex = 0;
+};
+
+// Which regions are what, and landmark vertices, for registration. Region
+// names are those of the scene (and of the meshes, name.ply).
+struct TrunkAnatomy {
+  std::string spine = "spine", sternum = "sternum", diaphragm = "diaphragm", abdomen = "abdomen",
+              mediastinum = "mediastinum", lungs = "lungs", skin = "skin";
+  std::vector<std::string> ribs;         // rib_R01, rib_L01, rib_R02, ... (top to bottom, right first)
+  std::vector<int> diaphragm_rim;        // diaphragm vertices on its rim (shared with the abdomen)
+  std::vector<int> diaphragm_apex_ring;  // the central tendon's ring
+  // dome_apex (diaphragm), abdomen_front (anterior abdominal wall, abdomen),
+  // sternum_top (sternum), skin_sternum, skin_abdomen_front (skin), and
+  // rib_end_<rib> (the first anterior end vertex of every rib).
+  std::vector<TrunkLandmark> landmarks;
+
+  // The landmark of that name; throws std::out_of_range if there is none.
+  const TrunkLandmark& Landmark(const std::string& name) const;
+};
+
+struct TrunkPhantom {
+  PhantomScene scene;
+  TrunkAnatomy anatomy;
+};
+
+// The trunk in memory. Throws OptionError for bad options.
+TrunkPhantom MakeTrunkPhantom(const TrunkOptions& options);
+// MakeTrunkPhantom, then WritePhantomScene(dir).
+TrunkPhantom WriteTrunkPhantom(const TrunkOptions& options, const std::string& dir);
+
+}  // namespace respira::phantoms

@@ -1,0 +1,366 @@
+// The generic trunk: see trunk.h.
+#include "respira/phantoms/trunk.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "respira/phantoms/trunk_shapes.h"
+#include "respira/sim/geometry.h"
+#include "scene_json.h"
+
+namespace respira::phantoms {
+
+using namespace internal;
+
+namespace {
+
+std::string RibName(int side, int i) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "rib_%c%02d", side > 0 ? 'R' : 'L', i + 1);
+  return buf;
+}
+
+// Meshes with make(edge_m), which builds a surface for a requested edge
+// length (m) and returns its mean edge (m), so that the mean edge is at most
+// target_m: tries target_m, then shrinks the request by the measured excess
+// (up to 4 times). Returns the last request; the mesh is the last one built.
+template <typename Make>
+double MeshWithMeanEdgeAtMost(double target_m, Make make) {
+  double request = target_m;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    const double mean = make(request);
+    if (mean <= target_m) return request;
+    request *= 0.995 * target_m / mean;
+  }
+  make(request);
+  return request;
+}
+
+int NearestVertex(const Eigen::MatrixX3d& V, const Eigen::Vector3d& p) {
+  Eigen::Index best = 0;
+  (V.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(&best);
+  return static_cast<int>(best);
+}
+
+}  // namespace
+
+const TrunkLandmark& TrunkAnatomy::Landmark(const std::string& name) const {
+  for (const TrunkLandmark& l : landmarks)
+    if (l.name == name) return l;
+  throw std::out_of_range("trunk: no landmark named '" + name + "'");
+}
+
+bool TrunkOptions::IsValid(std::string* error) const {
+  return NoOptionError(
+      [&] {
+        for (const auto& [option, v] : {std::pair<const char*, double>{"height_m", height_m},
+                                        {"width_m", width_m},
+                                        {"depth_m", depth_m},
+                                        {"mean_edge_m", mean_edge_m},
+                                        {"damping_time_s", damping_time_s}})
+          Require(v > 0 && std::isfinite(v), option, "must be positive and finite");
+        Require(duration_s >= 0 && std::isfinite(duration_s), "duration_s", "must be >= 0 and finite");
+        Require(time_step_s >= 0 && std::isfinite(time_step_s), "time_step_s", "must be >= 0 (0: automatic)");
+        for (const auto& [option, k] :
+             {std::pair<const char*, double>{"diaphragm_k_N_per_m", diaphragm_k_N_per_m},
+              {"abdomen_k_N_per_m", abdomen_k_N_per_m},
+              {"diaphragm_k_elasticity_N_per_m", diaphragm_k_elasticity_N_per_m},
+              {"sternum_link_k_N_per_m", sternum_link_k_N_per_m},
+              {"rim_link_k_N_per_m", rim_link_k_N_per_m},
+              {"tendon_k_N_per_m", tendon_k_N_per_m},
+              {"wall_k_N_per_m", wall_k_N_per_m}})
+          Require(k >= 0 && std::isfinite(k), option, "a stiffness must be finite and >= 0 (N/m)");
+        // Plausible human trunks (the rib ends stand 3 cm off the midline, so a
+        // narrower cage has no room for them).
+        for (const auto& [option, value, lo, hi] :
+             {std::tuple<const char*, double, double, double>{"height_m", height_m, 0.3, 1.2},
+              {"width_m", width_m, 0.15, 0.6},
+              {"depth_m", depth_m, 0.1, 0.5}}) {
+          char range[64];
+          std::snprintf(range, sizeof range, "must be in [%g, %g] m", lo, hi);
+          Require(value >= lo && value <= hi, option, range);
+        }
+        Require(ribs >= 2 && ribs <= 24, "ribs", "the number of rib pairs must be in 2..24");
+        Require(mean_edge_m <= 0.1 * depth_m, "mean_edge_m",
+                "the mean edge must not exceed a tenth of the depth");
+        // Node counts grow as 1 / edge^2: 2 mm is about 350k nodes for an adult trunk.
+        Require(mean_edge_m >= 0.002 * std::max(1.0, height_m / 0.6), "mean_edge_m",
+                "the mean edge must be at least 2 mm (per 0.6 m of height)");
+      },
+      error);
+}
+
+TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
+  ThrowIfInvalid(a);
+  SceneAssembler scene(a.progress);
+  scene.Progress(0.0, "meshing the bones");
+  TrunkAnatomy anatomy;
+  const int N = a.ribs;
+  const double H = a.height_m, W = a.width_m, D = a.depth_m;
+  const double z_top = 0.5 * H;       // posterior end of the first rib
+  const double z_pelvis = -0.45 * H;  // bottom of the abdomen
+  const double drop = 0.1 * H;        // anterior slope of each rib
+  const double z_low = 0.6 * drop;    // posterior end of the lowest rib
+  const double rib_w = 0.012, rib_h = 0.008;
+  const double end_x = 0.03;  // |x| of the rib ends, next to the spine and the sternum
+  const double dome_h = 0.12 * H;
+  Json regions = Json::array(), joints = Json::array(), links = Json::array(), track = Json::array();
+
+  // Spine.
+  double B_max = 0;
+  std::vector<double> A(N), B(N), zp(N), gap(N);
+  for (int i = 0; i < N; ++i) {
+    const double f = (i + 1.0) / N;
+    A[i] = 0.5 * W * (0.55 + 0.45 * std::sqrt(f));
+    B[i] = 0.5 * D * (0.6 + 0.4 * std::sqrt(f));
+    zp[i] = z_top - (z_top - z_low) * i / (N - 1.0);
+    gap[i] = std::asin(end_x / A[i]);
+    B_max = std::max(B_max, B[i]);
+  }
+  {
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    MakeStraightBoxTube({0, -(B_max + 0.02), z_pelvis}, {0, -(B_max + 0.02), z_top + 0.03}, 0.03, 0.03, &V,
+                        &F);
+    regions.push_back(RigidRegion("spine", scene.Mesh("spine", V, F), 1.0, true));
+  }
+  // Ribs.
+  std::vector<Eigen::MatrixX3d> rib_V;
+  std::vector<std::string>& rib_region = anatomy.ribs;
+  int rigid_nodes = 8;
+  for (int i = 0; i < N; ++i)
+    for (int side : {1, -1}) {
+      const Eigen::MatrixX3d line = RibCentreLine(A[i], B[i], zp[i], drop, gap[i], side, a.mean_edge_m);
+      Eigen::MatrixX3d V;
+      sim::MatrixX3i F;
+      MakeBoxTube(line, rib_w, rib_h, &V, &F);
+      const std::string name = RibName(side, i);
+      regions.push_back(
+          RigidRegion(name, scene.Mesh(name, V, F), 0.08, false, 0.08 / V.rows() / a.damping_time_s));
+      rib_V.push_back(V);
+      rib_region.push_back(name);
+      rigid_nodes += static_cast<int>(V.rows());
+      Eigen::Vector3d axis = (line.row(1) - line.row(0)).transpose();
+      axis.z() = 0;
+      joints.push_back(
+          HingeJoint("costovertebral_" + name.substr(4), name, "spine", line.row(0).transpose(), axis));
+    }
+  // Sternum along the anterior ends of the true ribs.
+  const int n_true = std::min(7, N);
+  {
+    const double y0 = B[0] * std::cos(gap[0]), y1 = B[n_true - 1] * std::cos(gap[n_true - 1]);
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    MakeStraightBoxTube({0, y0, zp[0] - drop + 0.02}, {0, y1, zp[n_true - 1] - drop - 0.02}, 0.03, 0.012, &V,
+                        &F);
+    regions.push_back(
+        RigidRegion("sternum", scene.Mesh("sternum", V, F), 0.1, false, 0.1 / 8 / a.damping_time_s));
+  }
+  for (int i = 0; i < N; ++i)
+    for (int s = 0; s < 2; ++s) {
+      const int r = 2 * i + s;
+      const int last = static_cast<int>(rib_V[r].rows()) - 4;
+      const std::string to = i < n_true ? "sternum" : rib_region[r - 2];
+      for (int k = 0; k < 4; ++k)
+        links.push_back(Link("costal_" + rib_region[r].substr(4) + "_" + std::to_string(k), rib_region[r],
+                             last + k, to, a.sternum_link_k_N_per_m));
+      anatomy.landmarks.push_back({"rib_end_" + rib_region[r], rib_region[r], last});
+    }
+
+  // Diaphragm + abdomen.
+  scene.Progress(0.1, "meshing the diaphragm and the abdomen");
+  const double a_d = A[N - 1] - 0.02, b_d = B[N - 1] - 0.02;
+  const double abd_depth = -z_pelvis;
+  Eigen::MatrixX3d Vc;
+  sim::MatrixX3i Fd, Fa;
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    MakeDomeAbdomen(edge_m, a_d, b_d, 0.0, dome_h, abd_depth, &Vc, &Fd, &Fa);
+    sim::MatrixX3i F(Fd.rows() + Fa.rows(), 3);
+    F << Fd, Fa;
+    return MeanEdgeLength(Vc, F);
+  });
+  Eigen::MatrixX3d Vd, Va;
+  sim::MatrixX3i Fd2, Fa2;
+  std::vector<int> orig_d, orig_a;
+  ExtractSubmesh(Vc, Fd, &Vd, &Fd2, &orig_d);
+  ExtractSubmesh(Vc, Fa, &Va, &Fa2, &orig_a);
+  const std::vector<int> rim = BoundaryVertices(Fd2, static_cast<int>(Vd.rows()));
+  std::vector<int> apex_ring;
+  int apex_vertex = 0;
+  for (int i = 0; i < Vd.rows(); ++i) {
+    const double r2 = std::pow(Vd(i, 0) / a_d, 2) + std::pow(Vd(i, 1) / b_d, 2);
+    if (r2 < 0.04) apex_ring.push_back(i);
+    if (Vd(i, 2) > Vd(apex_vertex, 2)) apex_vertex = i;
+  }
+  Require(!apex_ring.empty(), "mean_edge_m", "the mesh is too coarse for the dome's apex ring");
+  anatomy.diaphragm_rim = rim;
+  anatomy.diaphragm_apex_ring = apex_ring;
+  const double dome_mass = 0.3, abdomen_mass = 3.0;
+  const double nodes_cavity = static_cast<double>(Vc.rows());
+  const double cavity_damping = (dome_mass + abdomen_mass) / nodes_cavity / a.damping_time_s;
+  PeriodicActivation activation;
+  activation.period_s = a.period_s;
+  activation.contraction_s = a.contraction_s;
+  activation.relaxation_s = a.relaxation_s;
+  activation.peak = a.activation_peak;
+  regions.push_back(MuscularRegion("diaphragm", scene.Mesh("diaphragm", Vd, Fd2), dome_mass,
+                                   a.diaphragm_k_elasticity_N_per_m, cavity_damping, false,
+                                   FibreRims(rim, apex_ring), a.diaphragm_k_N_per_m, 0.7, a.max_contraction,
+                                   activation));
+  regions.push_back(ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), abdomen_mass,
+                                  a.abdomen_k_N_per_m, cavity_damping));
+  // Rim links: each rim vertex to the nearest rib (by its vertices).
+  for (int v : rim) {
+    double best = 1e300;
+    int best_r = 0;
+    for (size_t r = 0; r < rib_V.size(); ++r) {
+      const double d2 = (rib_V[r].rowwise() - Vd.row(v)).rowwise().squaredNorm().minCoeff();
+      if (d2 < best) {
+        best = d2;
+        best_r = static_cast<int>(r);
+      }
+    }
+    links.push_back(
+        Link("rim_" + std::to_string(v), "diaphragm", v, rib_region[best_r], a.rim_link_k_N_per_m));
+  }
+  // The central tendon hangs from the mediastinum (pericardium): a fixed
+  // rigid box 6 cm above the apex, elastic links from the apex ring to it.
+  // They give the dome's centre its recoil on relaxation (the shape memory
+  // alone is local and hardly resists a flattened dome).
+  {
+    Eigen::MatrixX3d V;
+    sim::MatrixX3i F;
+    MakeStraightBoxTube({0, -0.02, dome_h + 0.06}, {0, 0.02, dome_h + 0.06}, 0.04, 0.03, &V, &F);
+    regions.push_back(RigidRegion("mediastinum", scene.Mesh("mediastinum", V, F), 0.5, true));
+    for (int v : apex_ring)
+      links.push_back(Link("tendon_" + std::to_string(v), "diaphragm", v, "mediastinum",
+                           a.tendon_k_N_per_m / static_cast<double>(apex_ring.size())));
+  }
+  // The posterior abdominal wall (within 37 degrees of straight back, in
+  // the ellipse's angle) lies on the lumbar spine and the psoas: fixed. The
+  // rest of the wall recoils: a LAF pulls each of its free vertices towards
+  // its rest position ("abdominal_wall" load, the wall's elastic tone). The
+  // local shape memory alone hardly resists a broad bulge, so without the
+  // two the wall stayed out after relaxation (or the posterior wall bulged
+  // backwards, the sides out) and the dome stayed down with it; with them the
+  // compartment's pressure rises on inspiration.
+  std::vector<int> posterior, wall;
+  for (int i = 0; i < Va.rows(); ++i) {
+    if (Va(i, 2) < z_pelvis + 0.03) continue;  // the fixed pelvic floor
+    const double ex = Va(i, 0) / a_d, ey = Va(i, 1) / b_d, r = std::hypot(ex, ey);
+    if (r > 0 && Va(i, 2) < -0.01 && ey / r < -0.8)
+      posterior.push_back(i);
+    else
+      wall.push_back(i);
+  }
+  Json loads = Json::array({O{{"type", "laf"},
+                              {"name", "abdominal_wall"},
+                              {"elements", Vertices("abdomen", wall)},
+                              {"total_k_N_per_m", a.wall_k_N_per_m}}});
+  Json constraints =
+      Json::array({FixedConstraint("pelvic_floor", BelowZ("abdomen", z_pelvis + 0.03)),
+                   FixedConstraint("posterior_abdominal_wall", Vertices("abdomen", posterior))});
+
+  // Layers: the lungs above the dome and inside the ribs, the skin outside
+  // the abdomen and the ribs (open at the neck).
+  scene.Progress(0.2, "meshing the lungs and the skin");
+  const RibCage cage{A, B, zp, drop};
+  const double lung_gap = 0.005, lung_wall = 0.02, lung_inset = 0.5 * rib_w + 0.006;
+  const double lung_height = z_top - dome_h - lung_gap - lung_wall - 0.01;
+  Eigen::MatrixX3d Vl;
+  sim::MatrixX3i Fl;
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    MakeLungSurface(edge_m, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset, &Vl,
+                    &Fl);
+    return MeanEdgeLength(Vl, Fl);
+  });
+  std::vector<std::string> lung_follows = rib_region;
+  lung_follows.push_back("diaphragm");
+  regions.push_back(LayerRegion("lungs", scene.Mesh("lungs", Vl, Fl), lung_follows));
+  Eigen::MatrixX3d Vs;
+  sim::MatrixX3i Fs;
+  MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
+    MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, z_low, cage, 0.5 * rib_w + 0.004, edge_m, &Vs, &Fs);
+    return MeanEdgeLength(Vs, Fs);
+  });
+  std::vector<std::string> skin_follows = rib_region;
+  skin_follows.push_back("sternum");
+  skin_follows.push_back("abdomen");
+  regions.push_back(LayerRegion("skin", scene.Mesh("skin", Vs, Fs), skin_follows));
+
+  const int mid = std::min(N - 1, N / 2 - 1 > 0 ? N / 2 - 1 : 0);
+  const Eigen::MatrixX3d& mid_rib = rib_V[2 * mid];
+  const int mid_end = static_cast<int>(mid_rib.rows()) - 4;
+  const Eigen::Vector3d abdomen_front(0.0, b_d, -0.4 * abd_depth);
+  track.push_back(TrackVertex("apex", "diaphragm", apex_vertex));
+  track.push_back(TrackNearest("abdomen_front", "abdomen", abdomen_front));
+  track.push_back(TrackVertex("rib_end", rib_region[2 * mid], mid_end));
+  track.push_back(TrackVertex("lowest_rib_end", rib_region[2 * (N - 1)],
+                              static_cast<int>(rib_V[2 * (N - 1)].rows()) - 4));
+  track.push_back(TrackVertex("sternum", "sternum", 0));
+  anatomy.landmarks.push_back({"dome_apex", "diaphragm", apex_vertex});
+  anatomy.landmarks.push_back({"abdomen_front", "abdomen", NearestVertex(scene.V("abdomen"), abdomen_front)});
+  anatomy.landmarks.push_back({"sternum_top", "sternum", 0});
+  const Eigen::MatrixX3d& Vs_m = scene.V("skin");
+  anatomy.landmarks.push_back(
+      {"skin_sternum", "skin",
+       NearestVertex(Vs_m, Eigen::Vector3d(0, 2 * B_max, 0.5 * (zp[0] + zp[n_true - 1]) - drop))});
+  anatomy.landmarks.push_back(
+      {"skin_abdomen_front", "skin", NearestVertex(Vs_m, abdomen_front + Eigen::Vector3d(0, 0.1, 0))});
+
+  std::ostringstream description;
+  description
+      << "respira phantom trunk: the generic trunk of the source paper's Figure 4 (RAS, metres, z = 0 at "
+         "the diaphragm rim): fixed rigid spine, "
+      << N
+      << " pairs of free rigid ribs hinged to the spine and tied by elastic links to a free rigid "
+         "sternum (or the rib above), a muscular diaphragm dome contracting along rim-to-apex fibres "
+         "(periodic activation: "
+      << a.contraction_s << " s contraction, " << a.relaxation_s << " s relaxation, period " << a.period_s
+      << " s), its rim linked to the nearest ribs, an elastic abdomen closing it (pelvic floor fixed), the "
+         "incompressible compartment abdomen_compartment = diaphragm + abdomen, and the layers lungs "
+         "(lungs.volume_m3 is the lung volume) and skin. Posture "
+      << PostureName(a.posture) << ". Tracked: apex (dome apex), abdomen_front, rib_end (anterior end of "
+      << rib_region[2 * mid] << "), lowest_rib_end, sternum.";
+  Json s = SceneHeader(description.str(), a.duration_s, GravityOf(a.posture), true);
+  s["regions"] = regions;
+  s["compartments"] = Json::array({Compartment("abdomen_compartment", {"diaphragm", "abdomen"})});
+  s["loads"] = loads;
+  s["constraints"] = constraints;
+  s["joints"] = joints;
+  s["links"] = links;
+  s["monitors"] = O{{"track", track}};
+  // Time step: 1 ms (stable with the defaults at 10 and 20 mm: the ring
+  // meshes have no short edges), or the critical step at rest if that is
+  // smaller (twice StableTimeStep, which lumps the stiff costal links onto
+  // the light rib nodes although they move as rigid bodies).
+  scene.Progress(0.4, "time step");
+  double time_step_s = a.time_step_s;
+  if (!(time_step_s > 0)) time_step_s = std::min(1e-3, 2 * scene.StableTimeStep(s));
+  sim::MatrixX3i Fc(Fd.rows() + Fa.rows(), 3);
+  Fc << Fd, Fa;
+  char summary[400];
+  std::snprintf(
+      summary, sizeof summary,
+      "trunk: %d rib pairs, %lld cavity nodes (diaphragm %lld, abdomen %lld; mean edge %.2f mm), %d rigid "
+      "nodes, lungs %lld nodes (mean edge %.2f mm), skin %lld nodes (mean edge %.2f mm)",
+      N, static_cast<long long>(Vc.rows()), static_cast<long long>(Vd.rows()),
+      static_cast<long long>(Va.rows()), 1e3 * MeanEdgeLength(Vc, Fc), rigid_nodes,
+      static_cast<long long>(Vl.rows()), 1e3 * MeanEdgeLength(Vl, Fl), static_cast<long long>(Vs.rows()),
+      1e3 * MeanEdgeLength(Vs, Fs));
+  return {scene.Finish(s, time_step_s, summary), std::move(anatomy)};
+}
+
+TrunkPhantom WriteTrunkPhantom(const TrunkOptions& options, const std::string& dir) {
+  TrunkPhantom trunk = MakeTrunkPhantom(options);
+  WritePhantomScene(trunk.scene, dir);
+  return trunk;
+}
+
+}  // namespace respira::phantoms

@@ -1,0 +1,187 @@
+// The phantoms library: the scene in memory is the one written to disk (the
+// same model, element by element), options are checked by name, the trunk's
+// anatomy names its parts and landmarks, the sphere writes metres, and the
+// progress callback runs from 0 to 1.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "respira/data_io/mesh_io.h"
+#include "respira/data_io/scene.h"
+#include "respira/phantoms/biceps.h"
+#include "respira/phantoms/complex_object.h"
+#include "respira/phantoms/rbc.h"
+#include "respira/phantoms/sphere.h"
+#include "respira/phantoms/trunk.h"
+
+namespace respira::phantoms {
+namespace {
+
+namespace fs = std::filesystem;
+
+class PhantomsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = (fs::temp_directory_path() / ("respira_phantoms_" + std::to_string(::getpid()))).string();
+    fs::remove_all(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  // The model loaded from memory equals the one loaded from the written files.
+  void ExpectSameModel(const PhantomScene& scene, const std::string& dir) {
+    WritePhantomScene(scene, dir);
+    const data_io::Scene from_memory = scene.Load();
+    const data_io::Scene from_disk = data_io::LoadScene(dir + "/scene.json");
+    ASSERT_EQ(from_memory.model.num_elements(), from_disk.model.num_elements());
+    EXPECT_EQ(from_memory.model.x, from_disk.model.x);  // bit for bit
+    EXPECT_EQ(from_memory.model.mass_kg, from_disk.model.mass_kg);
+    EXPECT_EQ(from_memory.model.regions.size(), from_disk.model.regions.size());
+    EXPECT_EQ(from_memory.model.links.size(), from_disk.model.links.size());
+    EXPECT_EQ(from_memory.options.time_step_s, from_disk.options.time_step_s);
+    EXPECT_EQ(from_memory.options.time_step_s, scene.time_step_s);
+  }
+  std::string dir_;
+};
+
+TEST_F(PhantomsTest, InMemoryScenesAreTheWrittenOnes) {
+  SphereOptions sphere;
+  sphere.nodes = 162;
+  ExpectSameModel(MakeSpherePhantom(sphere), dir_ + "/sphere");
+  RbcOptions rbc;
+  rbc.nodes = 162;
+  const PhantomScene cell = MakeRbcPhantom(rbc);
+  ExpectSameModel(cell, dir_ + "/rbc");
+  EXPECT_TRUE(fs::exists(dir_ + "/rbc/protocol.json"));
+  ComplexObjectOptions complex;
+  complex.nodes = 162;
+  ExpectSameModel(MakeComplexObjectPhantom(complex), dir_ + "/complex");
+  BicepsOptions biceps;
+  biceps.mean_edge_m = 0.02;
+  ExpectSameModel(MakeBicepsPhantom(biceps), dir_ + "/biceps");
+  TrunkOptions trunk;
+  trunk.mean_edge_m = 0.02;
+  trunk.ribs = 5;
+  ExpectSameModel(MakeTrunkPhantom(trunk).scene, dir_ + "/trunk");
+}
+
+TEST_F(PhantomsTest, BadOptionsNameTheOption) {
+  std::string error;
+  TrunkOptions trunk;
+  EXPECT_TRUE(trunk.IsValid(&error)) << error;
+  trunk.wall_k_N_per_m = -1;
+  EXPECT_FALSE(trunk.IsValid(&error));
+  EXPECT_EQ(error, "wall_k_N_per_m: a stiffness must be finite and >= 0 (N/m)");
+  try {
+    MakeTrunkPhantom(trunk);
+    ADD_FAILURE() << "no OptionError";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.option(), "wall_k_N_per_m");
+  }
+  trunk = TrunkOptions();
+  trunk.width_m = 0.1;
+  EXPECT_FALSE(trunk.IsValid(&error));
+  EXPECT_EQ(error, "width_m: must be in [0.15, 0.6] m");
+  SphereOptions sphere;
+  sphere.nodes = 1000;
+  EXPECT_FALSE(sphere.IsValid(&error));
+  EXPECT_EQ(error.rfind("nodes: an icosphere has 10 * 4^k + 2 nodes; 1000 is not one of them", 0), 0u)
+      << error;
+  RbcOptions rbc;
+  rbc.force_pN.clear();
+  EXPECT_FALSE(rbc.IsValid(&error));
+  EXPECT_EQ(error, "force_pN: give at least one force level");
+  ComplexObjectOptions complex;
+  complex.bone_length_m = 0.07;
+  EXPECT_FALSE(complex.IsValid(&error));
+  EXPECT_EQ(error.rfind("bone_length_m: ", 0), 0u) << error;
+  BicepsOptions biceps;
+  biceps.mean_edge_m = 0.05;
+  EXPECT_FALSE(biceps.IsValid(&error));
+  EXPECT_EQ(error, "mean_edge_m: the mean edge must be in [0.002, 0.02] m");
+}
+
+TEST_F(PhantomsTest, TrunkAnatomyNamesItsPartsAndLandmarks) {
+  TrunkOptions options;
+  options.mean_edge_m = 0.02;
+  options.ribs = 5;
+  const TrunkPhantom trunk = MakeTrunkPhantom(options);
+  const TrunkAnatomy& a = trunk.anatomy;
+  ASSERT_EQ(a.ribs.size(), 10u);
+  EXPECT_EQ(a.ribs[0], "rib_R01");
+  EXPECT_EQ(a.ribs[1], "rib_L01");
+  EXPECT_EQ(a.ribs[9], "rib_L05");
+  const data_io::Scene scene = trunk.scene.Load();
+  for (const std::string& name : {a.spine, a.sternum, a.diaphragm, a.abdomen, a.mediastinum, a.lungs, a.skin})
+    EXPECT_GE(scene.model.FindRegion(name), 0) << name;
+  for (const std::string& rib : a.ribs) EXPECT_GE(scene.model.FindRegion(rib), 0) << rib;
+  // Every landmark is a vertex of its region's mesh.
+  for (const TrunkLandmark& l : a.landmarks) {
+    const data_io::Mesh& mesh = trunk.scene.Mesh(l.region);
+    EXPECT_GE(l.vertex, 0) << l.name;
+    EXPECT_LT(l.vertex, mesh.V.rows()) << l.name;
+  }
+  EXPECT_EQ(a.landmarks.size(), 10u + 5u);
+  // The dome apex is the diaphragm's highest vertex, 0.12 height above the rim (z = 0).
+  const data_io::Mesh& dome = trunk.scene.Mesh("diaphragm");
+  const int apex = a.Landmark("dome_apex").vertex;
+  EXPECT_DOUBLE_EQ(dome.V(apex, 2), dome.V.col(2).maxCoeff());
+  EXPECT_NEAR(dome.V(apex, 2), 0.12 * options.height_m, 1e-6);
+  // The anterior abdominal wall point faces forward (+y), below the rim; the
+  // skin landmarks lie in front of it and of the sternum.
+  const Eigen::Vector3d front = trunk.scene.Mesh("abdomen").V.row(a.Landmark("abdomen_front").vertex);
+  EXPECT_GT(front.y(), 0.05);
+  EXPECT_LT(front.z(), 0);
+  const Eigen::Vector3d skin_front = trunk.scene.Mesh("skin").V.row(a.Landmark("skin_abdomen_front").vertex);
+  EXPECT_GT(skin_front.y(), front.y());
+  EXPECT_NEAR(skin_front.z(), front.z(), 0.03);
+  const Eigen::Vector3d skin_sternum = trunk.scene.Mesh("skin").V.row(a.Landmark("skin_sternum").vertex);
+  EXPECT_GT(skin_sternum.y(), trunk.scene.Mesh("sternum").V.col(1).mean());
+  // The rim is shared with the abdomen: rim vertices sit at z = 0.
+  ASSERT_FALSE(a.diaphragm_rim.empty());
+  for (int v : a.diaphragm_rim) EXPECT_NEAR(dome.V(v, 2), 0.0, 1e-6);
+  EXPECT_THROW(a.Landmark("navel"), std::out_of_range);
+}
+
+// Issue 8 item 6: the sphere is written in metres like the other phantoms.
+TEST_F(PhantomsTest, SphereWritesMetres) {
+  SphereOptions options;
+  options.nodes = 162;
+  options.radius_m = 0.05;
+  WriteSpherePhantom(options, dir_);
+  std::ifstream in(dir_ + "/scene.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_NE(text.str().find("\"units\": \"m\""), std::string::npos);
+  EXPECT_EQ(text.str().find("\"mm\""), std::string::npos);
+  const data_io::Mesh mesh = data_io::ReadMesh(dir_ + "/sphere.ply");
+  EXPECT_NEAR(mesh.V.rowwise().norm().maxCoeff(), 0.05, 1e-8);  // float32 of 0.05 m
+  EXPECT_NEAR(mesh.V.rowwise().norm().minCoeff(), 0.05, 1e-8);
+}
+
+// Issue 8 item 9: a long build reports progress from 0 to 1 with stages.
+TEST_F(PhantomsTest, ProgressRunsFromZeroToOne) {
+  std::vector<double> fractions;
+  std::vector<std::string> stages;
+  SphereOptions options;
+  options.nodes = 162;
+  options.progress = [&](double f, const std::string& stage) {
+    fractions.push_back(f);
+    stages.push_back(stage);
+  };
+  MakeSpherePhantom(options);
+  ASSERT_GE(fractions.size(), 3u);
+  EXPECT_EQ(fractions.front(), 0.0);
+  EXPECT_EQ(fractions.back(), 1.0);
+  for (size_t i = 1; i < fractions.size(); ++i) EXPECT_GE(fractions[i], fractions[i - 1]);
+  EXPECT_EQ(stages.front(), "meshing");
+}
+
+}  // namespace
+}  // namespace respira::phantoms
