@@ -1,4 +1,7 @@
 # registration: piecewise rigid/elastic registration of the generic trunk to
-# subject data (markers, MRI surfaces). PCL and CGAL stay inside src/*.cpp.
+# subject data (markers, MRI surfaces). Ceres and nanoflann (header-only,
+# Debian libnanoflann-dev) stay inside src/*.cpp.
 file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-respira_module(registration SOURCES ${_src} PUBLIC_DEPS respira::sim respira::data_io)
+find_path(RESPIRA_NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+respira_module(registration SOURCES ${_src} PUBLIC_DEPS respira::sim respira::data_io PRIVATE_DEPS Ceres::ceres)
+target_include_directories(respira_registration PRIVATE $<BUILD_INTERFACE:${RESPIRA_NANOFLANN_INCLUDE_DIR}>)

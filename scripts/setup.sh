@@ -9,6 +9,7 @@ PACKAGES=(
   libnifti2-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev
+  libnanoflann-dev                  # k-d trees of the registration (header-only)
   python3 python3-nibabel python3-numpy   # reference reader for the NIfTI benchmark
 )
 missing=()

@@ -29,6 +29,10 @@ foreach(area common mesh nifti markers vtk scene)
   respira_test_folder(respira_data_io_${area}_tests ${CMAKE_CURRENT_SOURCE_DIR}/data_io/${area} respira_data_io_${area})
 endforeach()
 respira_test_folder(respira_registration_tests ${CMAKE_CURRENT_SOURCE_DIR}/registration respira::registration)
+# The twin experiments build the generic trunk with the respira program.
+if(TARGET respira_registration_tests AND TARGET respira)
+  add_dependencies(respira_registration_tests respira)
+endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
