@@ -145,7 +145,9 @@ struct StageReport {  // one per stage: "similarity", "surface_alignment", "piec
 struct RegistrationResult {
   Eigen::Matrix4d similarity = Eigen::Matrix4d::Identity();  // generic -> subject: x' = s R x + t
   double scale = 1.0;
-  std::vector<Eigen::Matrix4d> rigid_pose;    // per model.rigid_bodies, generic rest -> subject (rigid, no scale)
+  // Per model.rigid_bodies: generic rest -> subject of that bone's elements,
+  // x_subject = rigid_pose * x_rest (a rotation times the similarity's scale).
+  std::vector<Eigen::Matrix4d> rigid_pose;
   sim::Matrix3X<double> x_subject;            // every element, same order as model.x
   std::vector<Eigen::Vector3d> marker_residual_m;  // measured - model point, per correspondence (NaN: missing)
   std::vector<uint8_t> marker_outlier;        // flagged, not counted in the stats

@@ -1,0 +1,55 @@
+#pragma once
+// Private: the piecewise stage (registration.h, stage 3) as one Ceres
+// problem over the rigid poses and the deformation-graph translations of
+// point_expr.h, re-linearised in outer loops (surface and, for auto
+// placement, marker correspondences re-estimated on the deformed model;
+// outliers re-flagged; the graph stiffness relaxed along a schedule).
+#include <string>
+#include <vector>
+
+#include "point_expr.h"
+#include "respira/registration/registration.h"
+
+namespace respira::registration::internal {
+
+struct PiecewiseData {
+  const sim::Model<double>* model = nullptr;
+  ModelExpressions ex;
+  std::vector<MarkerCorrespondence> markers;  // re-estimated when reestimate_markers
+  std::vector<Eigen::Vector3d> marker_offset;  // marker radius along the rest normal (similarity frame)
+  bool reestimate_markers = false;
+  int marker_region = -1;  // for re-estimation
+  struct Surface {
+    int target = -1;         // index in problem.surfaces
+    int region = -1;
+    Eigen::Matrix3Xd points; // subject frame (aligned), subsampled
+  };
+  std::vector<Surface> surfaces;
+};
+
+struct PiecewiseState {
+  double ds = 0;              // scale refinement: the subject scale is similarity.scale * (1 + ds)
+  std::vector<double> poses;  // 6 per rigid body: angle-axis (rad), translation (m), about the body centre
+  std::vector<double> nodes;  // 3 per graph node (m)
+  std::vector<uint8_t> outlier;  // per marker
+};
+
+// Expression of a marker (corners' expressions, barycentric, plus its offset).
+PointExpr MarkerExpr(const PiecewiseData& d, size_t i);
+// Every element's subject position (3 by #elements).
+Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s);
+
+struct PiecewiseReport {
+  std::string termination_type;  // "converged", "no_convergence", "failure"
+  std::string message;
+  int iterations = 0;  // outer loops
+  int solver_iterations = 0;
+};
+
+// Runs outer loops from `first_step` of the stiffness schedule (0: stiffest;
+// tracking starts at the last step) for at most max_outer loops.
+PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
+                             const std::vector<uint8_t>& valid, const RegistrationOptions& options, int first_step,
+                             int max_outer, PiecewiseState* s);
+
+}  // namespace respira::registration::internal

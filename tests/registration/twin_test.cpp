@@ -1,0 +1,196 @@
+// Twin experiments (issue 9, section 5): register the generic trunk to a
+// subject made from it with a known similarity and deformation, and compare
+// vertex by vertex with the truth.
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "twin.h"
+
+namespace respira::registration::testing {
+namespace {
+
+double JointGapMax(const sim::Model<double>& m, const RegistrationResult& r) {
+  double worst = 0;
+  for (const sim::Joint& j : m.joints) {
+    auto world = [&](int body, const Eigen::Vector3d& a) -> Eigen::Vector3d {
+      if (body < 0) return r.similarity.topLeftCorner<3, 3>() * a + r.similarity.topRightCorner<3, 1>();
+      const auto& B = m.rigid_bodies[body];
+      const Eigen::Vector3d rest = B.centre_m + B.orientation * a;
+      return r.rigid_pose[body].topLeftCorner<3, 3>() * rest + r.rigid_pose[body].topRightCorner<3, 1>();
+    };
+    worst = std::max(worst, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
+  }
+  return worst;
+}
+
+TEST(Twin, NoiseFreeRibRotationsRecovered) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  SubjectOptions so;
+  so.warp = false;
+  so.rib_rotation_deg = 2.0;
+  so.sigma_m = 0;
+  so.missing = 0;
+  so.outliers = 0;
+  const Subject s = MakeSubject(m, so);
+  RegistrationOptions o;
+  RegistrationResult r;
+  const RegistrationSummary sum = Register(MakeProblem(m, s, false), o, &r);
+  std::printf("%s", sum.FullReport().c_str());
+  EXPECT_EQ(sum.termination_type, "converged") << sum.message;
+  double worst_deg = 0, worst_m = 0;
+  for (size_t b = 0; b < m.rigid_bodies.size(); ++b) {
+    if (m.regions[m.rigid_bodies[b].region].name.rfind("rib_", 0) != 0) continue;
+    const Eigen::Matrix3d Rr = r.rigid_pose[b].topLeftCorner<3, 3>() / r.scale;
+    const Eigen::Matrix3d Rt = s.pose[b].topLeftCorner<3, 3>() / s.similarity.scale;
+    worst_deg = std::max(worst_deg, RotationAngle(Rr.transpose() * Rt) * 180 / M_PI);
+    for (sim::Index e : m.rigid_bodies[b].elements) worst_m = std::max(worst_m, (r.x_subject.col(e) - s.x.col(e)).norm());
+  }
+  const Errors E = Measure(m, s, r.x_subject);
+  Print("noise-free", E);
+  std::printf("ribs: worst rotation error %.4f deg, worst vertex error %.4f mm\n", worst_deg, 1e3 * worst_m);
+  EXPECT_LE(worst_deg, 0.1);
+  EXPECT_LE(worst_m, 1e-4);
+  EXPECT_LE(E.skin_rms_m, 0.5e-3);
+  EXPECT_NEAR(r.scale, s.similarity.scale, 1e-3);
+}
+
+struct NoisyRun {
+  Subject subject;
+  RegistrationResult result;
+  RegistrationSummary summary;
+  Errors errors;
+};
+
+NoisyRun RunNoisy(const SubjectOptions& so) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  NoisyRun run;
+  run.subject = MakeSubject(m, so);
+  run.summary = Register(MakeProblem(m, run.subject, true), RegistrationOptions(), &run.result);
+  run.errors = Measure(m, run.subject, run.result.x_subject);
+  return run;
+}
+
+const NoisyRun& Noisy() {
+  static const NoisyRun run = RunNoisy(SubjectOptions());
+  return run;
+}
+
+TEST(Twin, NoisyMarkersAndDome) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  const NoisyRun& run = Noisy();
+  std::printf("%s", run.summary.FullReport().c_str());
+  EXPECT_EQ(run.summary.termination_type, "converged") << run.summary.message;
+  const Errors G = Measure(m, run.subject, m.x);  // the unregistered generic trunk
+  Print("generic", G);
+  Print("registered", run.errors);
+  const Errors& E = run.errors;
+  // Inlier markers within 2 sigma (3D RMS); the planted outliers flagged.
+  const double sigma = 1e-3;
+  EXPECT_LE(run.summary.stages.back().markers.rms_m, 2 * sigma);
+  for (size_t i = 0; i < run.subject.outlier.size(); ++i)
+    if (run.subject.outlier[i]) {
+      EXPECT_TRUE(run.result.marker_outlier[i]) << "outlier " << i << " not flagged";
+    }
+  EXPECT_LE(E.skin_near_rms_m, 3e-3);
+  EXPECT_LE(E.rib_mean_m, 4e-3);
+  EXPECT_LE(E.rib_worst_m, 6e-3);
+  EXPECT_LE(E.dome_mean_m, 1e-3);
+  EXPECT_LE(E.dome_p95_m, 2.5e-3);
+  const double gap = JointGapMax(m, run.result);
+  std::printf("joints: worst gap %.3f mm\n", 1e3 * gap);
+  EXPECT_LE(gap, 1e-3);
+  EXPECT_GE(G.skin_near_rms_m, 5 * E.skin_near_rms_m);
+  EXPECT_GE(G.rib_mean_m, 5 * E.rib_mean_m);
+  EXPECT_GE(G.dome_mean_m, 5 * E.dome_mean_m);
+}
+
+TEST(Twin, MoreMissingAndOutliersRaiseSkinErrorLittle) {
+  SubjectOptions so;
+  so.missing = 0.30;
+  so.outliers = 0.10;
+  const NoisyRun hard = RunNoisy(so);
+  Print("30%/10%", hard.errors);
+  Print("10%/5%", Noisy().errors);
+  EXPECT_NE(hard.summary.termination_type, "failure") << hard.summary.message;
+  EXPECT_LE(hard.errors.skin_near_rms_m, 1.5 * Noisy().errors.skin_near_rms_m);
+}
+
+TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  SubjectOptions so;
+  so.angle_deg = 30;
+  so.shift_m = 0.1;
+  so.outliers = 0;
+  const Subject s = MakeSubject(m, so);
+  RegistrationProblem p = MakeProblem(m, s, true);
+  for (size_t i = 0; i < p.markers.size(); ++i)
+    if (p.reference.valid[i]) p.unlabelled_points_m.push_back(p.reference.measured_m[i]);
+  p.markers.clear();
+  p.reference = MarkerFrame();
+  RegistrationResult r;
+  const RegistrationSummary sum = Register(p, RegistrationOptions(), &r);
+  std::printf("%s", sum.FullReport().c_str());
+  EXPECT_NE(sum.termination_type, "failure") << sum.message;
+  const Errors E = Measure(m, s, r.x_subject);
+  Print("auto", E);
+  EXPECT_NEAR(r.scale, s.similarity.scale, 0.01);
+  EXPECT_LE(E.skin_near_rms_m, 3e-3);
+  EXPECT_LE(E.rib_mean_m, 4e-3);
+  EXPECT_LE(E.dome_mean_m, 1e-3);
+}
+
+TEST(Twin, TrackingFollowsAChangingWarp) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  SubjectOptions so;
+  const Subject ref = MakeSubject(m, so);
+  std::vector<Subject> truth;
+  std::vector<MarkerFrame> frames;
+  for (int f = 1; f <= 4; ++f) {
+    SubjectOptions fo = so;
+    fo.warp_gain = 1.0 + 0.15 * f;
+    fo.seed = so.seed + f;
+    truth.push_back(MakeSubject(m, fo));
+    frames.push_back(truth.back().frame);
+  }
+  std::vector<RegistrationResult> per_frame;
+  const RegistrationSummary sum = Track(MakeProblem(m, ref, true), frames, RegistrationOptions(), &per_frame);
+  std::printf("%s", sum.FullReport().c_str());
+  EXPECT_NE(sum.termination_type, "failure") << sum.message;
+  ASSERT_EQ(per_frame.size(), frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const Errors E = Measure(m, truth[f], per_frame[f].x_subject);
+    Print(("frame " + std::to_string(f + 1)).c_str(), E);
+    EXPECT_LE(E.skin_near_rms_m, 3e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_mean_m, 4e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_worst_m, 6e-3) << "frame " << f + 1;
+  }
+}
+
+TEST(Twin, MarkersInMillimetresRefusedWithAUnitHint) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  SubjectOptions so;
+  so.outliers = 0;
+  Subject s = MakeSubject(m, so);
+  for (auto& p : s.frame.measured_m) p *= 1000.0;
+  RegistrationResult r;
+  RegistrationOptions o;
+  o.piecewise = false;
+  const RegistrationSummary sum = Register(MakeProblem(m, s, false), o, &r);
+  EXPECT_EQ(sum.termination_type, "failure");
+  EXPECT_NE(sum.message.find("unit"), std::string::npos) << sum.message;
+}
+
+TEST(Twin, FewerThanThreeMarkersRefused) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  SubjectOptions so;
+  Subject s = MakeSubject(m, so);
+  for (size_t i = 2; i < s.frame.valid.size(); ++i) s.frame.valid[i] = 0;
+  RegistrationResult r;
+  const RegistrationSummary sum = Register(MakeProblem(m, s, false), RegistrationOptions(), &r);
+  EXPECT_EQ(sum.termination_type, "failure");
+  EXPECT_NE(sum.message.find("fewer than 3"), std::string::npos) << sum.message;
+}
+
+}  // namespace
+}  // namespace respira::registration::testing
