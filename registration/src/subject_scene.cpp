@@ -1,7 +1,6 @@
 // The subject scene writer: see respira/registration/subject_scene.h.
 #include "respira/registration/subject_scene.h"
 
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -16,6 +15,7 @@
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/scene.h"
+#include "respira/registration/transform_estimation.h"
 #include "respira/sim/contact.h"
 
 namespace respira::registration {
@@ -26,30 +26,14 @@ namespace fs = std::filesystem;
 // ordered_json keeps the generic scene's key order, so the two files diff well.
 using Json = nlohmann::ordered_json;
 
-// The similarity mapping the columns of `from` onto those of `to` in the
-// least-squares sense (Umeyama 1991: SVD of the cross-covariance, det R = +1),
-// and its RMS residual in metres.
+// The similarity of `from` onto `to` (Umeyama, transform_estimation.h) and
+// its RMS residual in metres.
 Eigen::Matrix4d FitSimilarity(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to, double* rms_m) {
-  const Eigen::Index n = from.cols();
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  if (n == 0) {
-    *rms_m = 0.0;
-    return T;
-  }
-  const Eigen::Vector3d cf = from.rowwise().mean(), ct = to.rowwise().mean();
-  const Eigen::Matrix3Xd a = from.colwise() - cf, b = to.colwise() - ct;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(b * a.transpose() / static_cast<double>(n),
-                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d d = Eigen::Vector3d::Ones();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d.z() = -1;
-  const Eigen::Matrix3d R = svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
-  const double var = a.squaredNorm() / static_cast<double>(n);
-  const double s = var > 0 ? svd.singularValues().dot(d) / var : 1.0;
-  T.topLeftCorner<3, 3>() = s * R;
-  T.topRightCorner<3, 1>() = ct - s * R * cf;
-  const Eigen::Matrix3Xd mapped = (T.topLeftCorner<3, 3>() * from).colwise() + T.topRightCorner<3, 1>();
-  *rms_m = std::sqrt((mapped - to).colwise().squaredNorm().mean());
-  return T;
+  const Similarity S = EstimateSimilarityUmeyama(from, to, Eigen::VectorXd(), true);
+  *rms_m = 0.0;
+  for (Eigen::Index i = 0; i < from.cols(); ++i) *rms_m += (S.Apply(from.col(i)) - to.col(i)).squaredNorm();
+  *rms_m = from.cols() > 0 ? std::sqrt(*rms_m / static_cast<double>(from.cols())) : 0.0;
+  return S.ToMatrix();
 }
 
 Eigen::Vector3d Apply(const Eigen::Matrix4d& T, const Eigen::Vector3d& p) {
