@@ -35,3 +35,7 @@ respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira:
 if(TARGET respira_apps_tests AND TARGET respira)
   add_dependencies(respira_apps_tests respira)
 endif()
+# The calibration tests write their trunk and sphere scenes with the respira program.
+if(TARGET respira_calibration_tests AND TARGET respira)
+  add_dependencies(respira_calibration_tests respira)
+endif()

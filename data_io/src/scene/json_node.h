@@ -6,6 +6,7 @@
 #include <cmath>
 #include <initializer_list>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,42 @@ inline std::string EscapePointerToken(const std::string& key) {
       out += c;
   }
   return out;
+}
+
+// JSON parsing that rejects duplicate keys (nlohmann keeps the last one
+// silently, which would hide a typo-level mistake in a parameter file).
+inline Json ParseJson(const std::string& text, const std::string& name) {
+  std::vector<std::set<std::string>> keys;
+  std::string duplicate;
+  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start: keys.emplace_back(); break;
+      case Json::parse_event_t::object_end:
+        if (!keys.empty()) keys.pop_back();
+        break;
+      case Json::parse_event_t::key:
+        if (!keys.empty() && !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty())
+          duplicate = parsed.get<std::string>();
+        break;
+      default: break;
+    }
+    return true;
+  };
+  Json j;
+  try {
+    j = Json::parse(text, callback);
+  } catch (const Json::exception& e) {
+    std::string what = e.what();
+    // Drop nlohmann's "[json.exception.parse_error.101] " tag.
+    if (!what.empty() && what[0] == '[') {
+      const size_t close = what.find("] ");
+      if (close != std::string::npos) what = what.substr(close + 2);
+    }
+    throw IoError(name, "", "invalid JSON: " + what);
+  }
+  if (!duplicate.empty())
+    throw IoError(name, "", "duplicate key \"" + duplicate + "\" in an object (which one is meant?)");
+  return j;
 }
 
 class Node {

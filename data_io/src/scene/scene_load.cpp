@@ -771,46 +771,11 @@ class SceneParser {
   std::vector<std::pair<std::string, std::string>> pending_follows_;
 };
 
-// JSON parsing that rejects duplicate keys (nlohmann keeps the last one
-// silently, which would hide a typo-level mistake in a parameter file).
-Json ParseJson(const std::string& text, const std::string& name) {
-  std::vector<std::set<std::string>> keys;
-  std::string duplicate;
-  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start: keys.emplace_back(); break;
-      case Json::parse_event_t::object_end:
-        if (!keys.empty()) keys.pop_back();
-        break;
-      case Json::parse_event_t::key:
-        if (!keys.empty() && !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty())
-          duplicate = parsed.get<std::string>();
-        break;
-      default: break;
-    }
-    return true;
-  };
-  Json j;
-  try {
-    j = Json::parse(text, callback);
-  } catch (const Json::exception& e) {
-    std::string what = e.what();
-    // Drop nlohmann's "[json.exception.parse_error.101] " tag.
-    if (!what.empty() && what[0] == '[') {
-      const size_t close = what.find("] ");
-      if (close != std::string::npos) what = what.substr(close + 2);
-    }
-    throw IoError(name, "", "invalid JSON: " + what);
-  }
-  if (!duplicate.empty())
-    throw IoError(name, "", "duplicate key \"" + duplicate + "\" in an object (which one is meant?)");
-  return j;
-}
 
 }  // namespace
 
 Scene ParseScene(const std::string& json_text, const std::string& name, const std::string& base_dir) {
-  const Json j = ParseJson(json_text, name);
+  const Json j = scene_internal::ParseJson(json_text, name);
   SceneParser parser(name, fs::path(base_dir));
   return parser.Parse(j);
 }

@@ -1,0 +1,118 @@
+#include "parameter_map.h"
+
+namespace respira::calibration {
+
+std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
+  std::vector<FieldRef> f;
+  for (int i = 0; i < m.num_elements(); ++i) f.push_back({FieldKind::kMass, i, 0});
+  for (int i = 0; i < m.num_elements(); ++i) f.push_back({FieldKind::kDamping, i, 0});
+  for (size_t i = 0; i < m.regions.size(); ++i) f.push_back({FieldKind::kShapeMemoryK, int(i), 0});
+  for (size_t i = 0; i < m.muscles.size(); ++i) f.push_back({FieldKind::kContractionK, int(i), 0});
+  for (size_t i = 0; i < m.links.size(); ++i) f.push_back({FieldKind::kLinkK, int(i), 0});
+  for (size_t i = 0; i < m.actuators.size(); ++i) f.push_back({FieldKind::kActuatorK, int(i), 0});
+  for (size_t i = 0; i < m.rigid_bodies.size(); ++i) {
+    f.push_back({FieldKind::kRigidMass, int(i), 0});
+    for (int k = 0; k < 9; ++k) f.push_back({FieldKind::kRigidInertia, int(i), k});
+  }
+  for (int k = 0; k < 3; ++k) f.push_back({FieldKind::kGravity, 0, k});
+  return f;
+}
+
+std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
+  const std::string i = std::to_string(f.index);
+  switch (f.kind) {
+    case FieldKind::kMass: return "mass_kg of element " + i;
+    case FieldKind::kDamping: return "damping_N_s_per_m of element " + i;
+    case FieldKind::kShapeMemoryK: return "k_elasticity_N_per_m of region '" + m.regions[f.index].name + "'";
+    case FieldKind::kContractionK: return "contraction k_N_per_m of muscle '" + m.muscles[f.index].region + "'";
+    case FieldKind::kLinkK: return "k_N_per_m of link '" + m.links[f.index].name + "'";
+    case FieldKind::kActuatorK: return "k_N_per_m of LAF '" + m.actuators[f.index].name + "'";
+    case FieldKind::kRigidMass: return "mass_kg of rigid body '" + m.rigid_bodies[f.index].name + "'";
+    case FieldKind::kRigidInertia: return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
+    case FieldKind::kGravity: return "gravity_m_per_s2";
+  }
+  return "?";
+}
+
+namespace {
+void Add(std::vector<double>* v, const sim::PiecewiseLinear& f) {
+  for (const sim::TimeEvent& e : f.events()) {
+    v->push_back(e.time_s);
+    v->push_back(e.value);
+  }
+}
+template <typename M>
+void AddMatrix(std::vector<double>* v, const M& x) {
+  for (Eigen::Index c = 0; c < x.cols(); ++c)
+    for (Eigen::Index r = 0; r < x.rows(); ++r) v->push_back(sim::ValueOf(x(r, c)));
+}
+}  // namespace
+
+std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::Model<double>& m,
+                                                                     const sim::SimulationOptions& o) {
+  std::vector<std::pair<std::string, std::vector<double>>> g;
+  auto group = [&](const std::string& name) -> std::vector<double>& { return g.emplace_back(name, std::vector<double>{}).second; };
+  {
+    auto& v = group("the simulation settings (time step, duration, ...), which are not model parameters");
+    v = {o.time_step_s, o.duration_s, double(int(o.integrator)), double(o.monitor_every_n_steps),
+         double(o.constraints.max_sweeps), double(o.guard.enabled), o.guard.max_fraction_of_edge};
+  }
+  {
+    auto& v = group("the geometry (positions, shape-memory rest data, elements)");
+    AddMatrix(&v, m.x);
+    AddMatrix(&v, m.x_rest);
+    AddMatrix(&v, m.v);
+    for (uint8_t f : m.fixed) v.push_back(f);
+    for (const auto& r : m.regions) {
+      v.push_back(double(r.elements.size()));
+      for (size_t k = 0; k < r.memory.alpha_m.size(); ++k)
+        v.insert(v.end(), {r.memory.alpha_m[k], r.memory.beta_m[k], r.memory.gamma_m[k]});
+    }
+    for (const auto& c : m.compartments) v.insert(v.end(), {c.target_volume_m3, c.tolerance_m3});
+    for (const auto& l : m.layers) v.insert(v.end(), l.binding.offset_m.begin(), l.binding.offset_m.end());
+    for (const auto& c : m.contacts) v.push_back(c.margin_m);
+  }
+  {
+    auto& v = group("a muscle's fibres or activation (rest lengths, max_contraction, timing, peak)");
+    for (const auto& mc : m.muscles) {
+      v.insert(v.end(), mc.fibres.rest_length_m.begin(), mc.fibres.rest_length_m.end());
+      v.insert(v.end(), mc.fibres.contracted_length_m.begin(), mc.fibres.contracted_length_m.end());
+      v.push_back(mc.fibres.max_contraction);
+      Add(&v, mc.activation.events());
+      const sim::PeriodicActivation& p = mc.activation.periodic();
+      v.insert(v.end(), {double(int(mc.activation.kind())), p.period_s, p.contraction_s, p.relaxation_s, p.start_s, p.peak});
+    }
+  }
+  {
+    auto& v = group("a link's rest length or attachment");
+    for (const auto& l : m.links) {
+      v.push_back(l.rest_length_m);
+      v.insert(v.end(), {l.barycentric.x(), l.barycentric.y(), l.barycentric.z()});
+    }
+  }
+  {
+    auto& v = group("a load (force vector, pressure, events, LAF target) or a constraint");
+    for (const auto& f : m.local_forces) {
+      v.insert(v.end(), {f.force_N.x(), f.force_N.y(), f.force_N.z(), double(f.elements.size())});
+      Add(&v, f.factor);
+    }
+    for (const auto& p : m.pressure_loads) {
+      v.push_back(p.pressure_Pa);
+      Add(&v, p.factor);
+    }
+    for (const auto& a : m.actuators) AddMatrix(&v, a.target_point_m);
+    for (const auto& d : m.imposed_displacements) {
+      v.insert(v.end(), {d.displacement_m.x(), d.displacement_m.y(), d.displacement_m.z()});
+      Add(&v, d.factor);
+    }
+    for (const auto& b : m.rigid_bodies) {
+      AddMatrix(&v, b.centre_m);
+      Add(&v, b.drive_angle_rad);
+      Add(&v, b.drive_translation_factor);
+      v.insert(v.end(), {b.drive_translation_m.x(), b.drive_translation_m.y(), b.drive_translation_m.z()});
+    }
+  }
+  return g;
+}
+
+}  // namespace respira::calibration

@@ -1,0 +1,313 @@
+// Calibration: exact derivatives against central differences (a small scene
+// and the trunk, every kind of parameter), configuration errors before any
+// simulation, and twin experiments on the 20 mm trunk (known parameters,
+// simulated data, recovery from 2x / 0.5x starts).
+#include "respira/calibration/calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/cli_test_util.h"
+#include "respira/data_io/error.h"
+
+namespace respira::calibration {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+std::string TestDir(const std::string& name) {
+  const fs::path d = fs::path(RESPIRA_BINARY_DIR) / "tests" / "calibration_tmp" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d.string();
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+// The 20 mm trunk with a 1 s breath (0.4 s contraction, 0.4 s relaxation),
+// generated once by `respira phantom trunk`.
+const std::string& TrunkScene() {
+  static const std::string path = [] {
+    const std::string dir = TestDir("trunk");
+    std::string out;
+    const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --period-s 1 --contraction-s 0.4 "
+                                                "--relaxation-s 0.4 --duration-s 1 --out '" + dir + "'",
+                                                &out);
+    EXPECT_EQ(rc, 0) << out;
+    return dir + "/scene.json";
+  }();
+  return path;
+}
+
+// The sphere phantom (162 nodes, incompressible, gravity, a push).
+const std::string& SphereScene() {
+  static const std::string path = [] {
+    const std::string dir = TestDir("sphere");
+    std::string out;
+    const int rc = respira::testing::RunRespira("phantom sphere --nodes 162 --out '" + dir + "'", &out);
+    EXPECT_EQ(rc, 0) << out;
+    return dir + "/scene.json";
+  }();
+  return path;
+}
+
+// A monitor CSV: time_s and one column.
+std::string CurveCsv(const std::string& column, const std::vector<double>& t, const std::vector<double>& y) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "time_s," << column << "\n";
+  for (size_t i = 0; i < t.size(); ++i) s << t[i] << "," << y[i] << "\n";
+  return s.str();
+}
+
+struct Param {
+  std::string name, pointer, mode;
+  double start, lower, upper;
+  std::string transform = "log";
+};
+
+Json ConfigJson(const std::string& scene, double duration_s, const std::vector<Param>& params, const Json& data) {
+  Json c = {{"format", "respira-calibration"}, {"version", 1}, {"scene", scene},
+            {"simulation", {{"duration_s", duration_s}, {"time_step_s", 0.001}}}};
+  Json ps = Json::array();
+  for (const Param& p : params) {
+    Json j = {{"name", p.name}, {"pointers", {p.pointer}}, {"start", p.start}, {"lower", p.lower},
+              {"upper", p.upper}, {"transform", p.transform}};
+    if (!p.mode.empty()) j["mode"] = p.mode;
+    ps.push_back(j);
+  }
+  c["parameters"] = ps;
+  c["data"] = data;
+  return c;
+}
+
+CalibrationConfig Config(const std::string& dir, const Json& c) {
+  WriteText(dir + "/fit.json", c.dump(1));
+  return LoadCalibrationConfig(dir + "/fit.json");
+}
+
+// Placeholder data (zeros) at times t for each column, so that Residuals(p)
+// * sigma is the simulated curve.
+Json ZeroData(const std::string& dir, const std::vector<std::string>& columns, const std::vector<double>& t,
+              const std::vector<double>& sigma) {
+  Json data = Json::array();
+  for (size_t k = 0; k < columns.size(); ++k) {
+    const std::string f = "data_" + std::to_string(k) + ".csv";
+    WriteText(dir + "/" + f, CurveCsv(columns[k], t, std::vector<double>(t.size(), 0.0)));
+    data.push_back({{"kind", "monitor"}, {"file", f}, {"columns", {{columns[k], 1}}}, {"sigma", sigma[k]}});
+  }
+  return data;
+}
+
+std::vector<double> Times(double t0, double t1, int n) {
+  std::vector<double> t;
+  for (int i = 0; i < n; ++i) t.push_back(t0 + (t1 - t0) * i / (n - 1));
+  return t;
+}
+
+// Column j of the exact Jacobian against central differences.
+void ExpectExactMatchesCentral(Calibration* fit, const std::vector<double>& p, double tolerance) {
+  Eigen::VectorXd r, rc;
+  Eigen::MatrixXd J, Jc;
+  ASSERT_TRUE(fit->Residuals(p, Derivatives::kExact, &r, &J));
+  ASSERT_TRUE(fit->Residuals(p, Derivatives::kCentral, &rc, &Jc));
+  EXPECT_LT((r - rc).norm(), 1e-12 * std::max(1.0, r.norm())) << "the Jet value part is the double run";
+  for (int j = 0; j < fit->num_parameters(); ++j) {
+    const double scale = Jc.col(j).norm();
+    ASSERT_GT(scale, 1e-12 * std::max(1.0, r.norm())) << fit->config().parameters[j].name << " moves nothing";
+    EXPECT_LT((J.col(j) - Jc.col(j)).norm() / scale, tolerance) << fit->config().parameters[j].name;
+  }
+}
+
+TEST(Calibration, SphereExactDerivativesMatchCentralDifferences) {
+  const std::string dir = TestDir("sphere_derivatives");
+  const std::vector<double> t = Times(0.0, 0.1, 21);
+  const Json data = ZeroData(dir, {"sphere.pressure_Pa", "top.z_m", "pushed.x_m"}, t, {1.0, 1e-4, 1e-4});
+  const std::vector<Param> params = {
+      {"k", "/regions/name=sphere/k_elasticity_N_per_m", "", 1000, 200, 3000},
+      {"damping", "/regions/*/damping_N_s_per_m", "factor", 1, 0.1, 10},
+      {"mass", "/regions/0/mass_kg", "", 0.1, 0.05, 0.3},
+      {"gravity_z", "/environment/gravity_m_per_s2/2", "", -9.81, -20, 0, "identity"}};
+  Calibration fit(Config(dir, ConfigJson(SphereScene(), 0.1, params, data)));
+  EXPECT_LE(fit.time_step_s(), 0.001);
+  ExpectExactMatchesCentral(&fit, {1200, 1.3, 0.12, -9.81}, 1e-4);
+}
+
+TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulation) {
+  const std::string dir = TestDir("sphere_errors");
+  const Json data = ZeroData(dir, {"sphere.pressure_Pa"}, Times(0, 0.1, 5), {1.0});
+  auto error_of = [&](const std::vector<Param>& params, const Json& d) -> std::string {
+    try {
+      Calibration fit(Config(dir, ConfigJson(SphereScene(), 0.1, params, d)));
+    } catch (const data_io::IoError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const Param k = {"k", "/regions/name=sphere/k_elasticity_N_per_m", "", 1000, 200, 3000};
+  EXPECT_EQ(error_of({k}, data), "");
+  // A pointer that matches nothing.
+  Param p = k;
+  p.pointer = "/regions/name=lung/k_elasticity_N_per_m";
+  EXPECT_NE(error_of({p}, data).find("/parameters/0/pointers/0: \"/regions/name=lung/k_elasticity_N_per_m\" matches "
+                                     "no number"),
+            std::string::npos)
+      << error_of({p}, data);
+  // A simulation setting, geometry, a load's timing: not model parameters.
+  p = {"dt", "/simulation/time_step_s", "", 5e-4, 1e-4, 1e-3};
+  EXPECT_NE(error_of({p}, data).find("simulation settings"), std::string::npos) << error_of({p}, data);
+  p = {"tolerance", "/compartments/0/tolerance_relative", "", 1e-12, 1e-13, 1e-10};
+  EXPECT_NE(error_of({p}, data).find("changes the geometry"), std::string::npos) << error_of({p}, data);
+  p = {"push", "/loads/0/total_force_N/0", "factor", 1, 0.5, 2};
+  EXPECT_NE(error_of({p}, data).find("changes a load"), std::string::npos) << error_of({p}, data);
+  p = {"radius", "/loads/0/elements/within_sphere/radius_m", "", 0.0175, 0.0174, 0.0176};
+  EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos) << error_of({p}, data);
+  p = {"t", "/loads/0/events/1/0", "", 0.1, 0.05, 0.2};
+  EXPECT_NE(error_of({p}, data).find("a load"), std::string::npos) << error_of({p}, data);
+  // Bounds that exclude the start.
+  p = k;
+  p.start = 5000;
+  EXPECT_NE(error_of({p}, data).find("/parameters/0/start: the start 5000 is outside the bounds"), std::string::npos);
+  // Two parameters on one number.
+  EXPECT_NE(error_of({k, {"k2", "/regions/0/k_elasticity_N_per_m", "factor", 1, 0.5, 2}}, data).find("already set"),
+            std::string::npos);
+  // A column the simulation does not have, times outside the run, sigma <= 0.
+  Json bad = data;
+  bad[0]["columns"] = {{"lungs.volume_m3", 1}};
+  EXPECT_NE(error_of({k}, bad).find("/data/0/columns/lungs.volume_m3: \"lungs.volume_m3\" is not a column"),
+            std::string::npos)
+      << error_of({k}, bad);
+  WriteText(dir + "/late.csv", CurveCsv("sphere.pressure_Pa", {0.0, 0.5}, {0.0, 0.0}));
+  bad = data;
+  bad[0]["file"] = "late.csv";
+  EXPECT_NE(error_of({k}, bad).find("outside the simulated [0, 0.1] s"), std::string::npos) << error_of({k}, bad);
+  bad = data;
+  bad[0]["sigma"] = 0;
+  EXPECT_NE(error_of({k}, bad).find("/data/0/sigma: expected a positive number"), std::string::npos);
+  bad = data;
+  bad[0]["sigmaa"] = 1;
+  EXPECT_NE(error_of({k}, bad).find("unknown key \"sigmaa\""), std::string::npos);
+}
+
+// The trunk parameters of the twin experiments.
+std::vector<Param> TrunkParams(const std::vector<double>& start) {
+  return {{"diaphragm_k", "/regions/name=diaphragm/contraction/k_N_per_m", "", start[0], 60, 400},
+          {"abdominal_wall_k", "/loads/name=abdominal_wall/total_k_N_per_m", "", start[1], 800, 10000},
+          {"damping", "/regions/*/damping_N_s_per_m", "factor", start[2], 0.25, 4},
+          {"abdomen_k", "/regions/name=abdomen/k_elasticity_N_per_m", "", start[3], 1, 20}};
+}
+const std::vector<double> kTruth = {200, 3000, 1, 5};
+
+TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDifferences) {
+  const std::string dir = TestDir("trunk_derivatives");
+  const Json data = ZeroData(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "sternum.y_m"},
+                             Times(0.0, 0.25, 26), {1e-5, 1.0, 1e-4});
+  std::vector<Param> params = TrunkParams(kTruth);
+  // Every other kind a pointer can name: mass, link, rigid mass (and inertia), gravity.
+  params.push_back({"abdomen_mass", "/regions/name=abdomen/mass_kg", "", 3, 1, 6});
+  params.push_back({"costal_k", "/links/name=costal_R06_0/k_N_per_m", "", 2000, 500, 4000});
+  params.push_back({"sternum_mass", "/regions/name=sternum/mass_kg", "", 0.1, 0.05, 0.2});
+  params.push_back({"gravity_z", "/environment/gravity_m_per_s2/2", "", 0, -10, 10, "identity"});
+  Calibration fit(Config(dir, ConfigJson(TrunkScene(), 0.25, params, data)));
+  ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2}, 1e-4);
+}
+
+// Writes the twin's curves (the simulation at kTruth) with noise of
+// `noise` x each curve's range, and returns the configuration.
+CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::string>& columns, double noise,
+                             const std::vector<double>& start, std::vector<double>* sigma_out = nullptr) {
+  const double duration = 1.0;
+  const std::vector<double> t = Times(0.0, duration, 51);
+  const std::vector<double> unit_sigma(columns.size(), 1.0);
+  Eigen::VectorXd r;
+  {
+    Calibration truth(Config(dir, ConfigJson(TrunkScene(), duration, TrunkParams(kTruth),
+                                             ZeroData(dir, columns, t, unit_sigma))));
+    EXPECT_TRUE(truth.Residuals(kTruth, Derivatives::kCentral, &r, nullptr));
+  }
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> gauss;
+  Json data = Json::array();
+  std::vector<double> sigma;
+  for (size_t k = 0; k < columns.size(); ++k) {
+    std::vector<double> y(r.data() + k * t.size(), r.data() + (k + 1) * t.size());
+    const double range = *std::max_element(y.begin(), y.end()) - *std::min_element(y.begin(), y.end());
+    EXPECT_GT(range, 0) << columns[k];
+    const double s = noise > 0 ? noise * range : 1e-3 * range;
+    if (noise > 0)
+      for (double& v : y) v += s * gauss(rng);
+    sigma.push_back(s);
+    const std::string f = "twin_" + std::to_string(k) + ".csv";
+    WriteText(dir + "/" + f, CurveCsv(columns[k], t, y));
+    data.push_back({{"kind", "monitor"}, {"file", f}, {"columns", {{columns[k], 1}}}, {"sigma", s}});
+  }
+  if (sigma_out) *sigma_out = sigma;
+  Json c = ConfigJson(TrunkScene(), duration, TrunkParams(start), data);
+  c["solver"] = {{"max_iterations", 25}};
+  return Config(dir, c);
+}
+
+const std::vector<double> kStart = {400, 1500, 2, 2.5};  // 2x / 0.5x the truth
+
+TEST(Calibration, TwinTrunkNoiseFreeRecoversWithinOnePercent) {
+  const std::string dir = TestDir("twin_clean");
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.0, kStart));
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  for (size_t j = 0; j < kTruth.size(); ++j)
+    EXPECT_NEAR(s.parameters[j].value / kTruth[j], 1.0, 0.01) << s.parameters[j].name;
+  EXPECT_LE(s.iterations, 25);
+}
+
+TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTheTruth) {
+  const std::string dir = TestDir("twin_noisy");
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.02, kStart));
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  // Noise of 2% of the range at sigma = that noise: the reduced chi-square is near 1.
+  EXPECT_GT(s.reduced_chi_square, 0.6);
+  EXPECT_LT(s.reduced_chi_square, 1.6);
+  for (size_t j = 0; j < kTruth.size(); ++j) {
+    const ParameterResult& p = s.parameters[j];
+    EXPECT_NEAR(p.value / kTruth[j], 1.0, 0.05) << p.name;
+    ASSERT_TRUE(p.identifiable) << p.name << ": " << p.note;
+    EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
+    EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
+  }
+}
+
+TEST(Calibration, TwinTrunkVolumeAloneFlagsWhatItCannotIdentify) {
+  const std::string dir = TestDir("twin_volume");
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3"}, 0.02, kStart));
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  int flagged = 0;
+  for (size_t j = 0; j < kTruth.size(); ++j) {
+    const ParameterResult& p = s.parameters[j];
+    if (!p.identifiable) {
+      ++flagged;
+      EXPECT_FALSE(std::isfinite(p.ci95_lo)) << p.name << ": no interval for an unidentifiable parameter";
+      EXPECT_FALSE(p.note.empty());
+    } else {
+      EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
+      EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
+    }
+  }
+  EXPECT_GE(flagged, 1) << "one volume curve cannot determine four trunk parameters";
+  EXPECT_FALSE(s.IsSolutionUsable());
+}
+
+}  // namespace
+}  // namespace respira::calibration
