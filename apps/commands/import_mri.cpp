@@ -14,7 +14,8 @@
 // With --threshold the "abdomen" is value >= T and the "lung" value < T (air is
 // dark in CT and most MRI), and the dome is the floor of the dark region: see
 // respira/data_io/diaphragm.h. Every file is written atomically; nothing is
-// written if any phase has no dome (the error says which).
+// written if any phase has no dome (the error says which). DIR is replaced as
+// a whole, with DIR/.respira_manifest.json (respira/data_io/run_directory.h).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -31,6 +32,8 @@
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/nifti.h"
+#include "respira/data_io/run_directory.h"
+#include "version.h"
 
 namespace respira::apps {
 namespace {
@@ -48,6 +51,7 @@ struct ImportMriArgs {
   double target_edge_mm = 0.0;
   double min_up = 0.0;
   bool largest_component = false;
+  bool force = false;  // write into a directory with files respira did not write (kept)
 };
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
@@ -91,7 +95,11 @@ int RunImportMri(const ImportMriArgs& a) {
       throw IoError(a.image, "frame " + std::to_string(ph.frame), msg.str());
     }
 
-  MakeDirectories(a.out);
+  // DIR is replaced as a whole (run_directory.h): no phase file of an earlier
+  // import with more phases lingers beside this one's.
+  RunDirectory run_dir(a.out, {a.force, "respira import-mri '" + a.image + "' --out '" + a.out + "'",
+                               std::string(kVersion) + " (git " + kGitCommit + ")"});
+  const std::string& dir = run_dir.staging();
   nlohmann::json summary;
   summary["format"] = "respira import-mri summary";
   summary["version"] = 1;
@@ -132,8 +140,8 @@ int RunImportMri(const ImportMriArgs& a) {
   for (size_t t = 0; t < phases.size(); ++t) {
     const DiaphragmPhase& ph = phases[t];
     const std::string vtp = PhaseName(t, "vtp"), ply = PhaseName(t, "ply");
-    WriteMesh(a.out + "/" + vtp, ph.surface);
-    WriteMesh(a.out + "/" + ply, ph.surface);
+    WriteMesh(dir + "/" + vtp, ph.surface);
+    WriteMesh(dir + "/" + ply, ph.surface);
     list.push_back({{"phase", ph.frame},
                     {"vtp", vtp},
                     {"ply", ply},
@@ -149,7 +157,8 @@ int RunImportMri(const ImportMriArgs& a) {
               << ", " << ply << "\n";
   }
   summary["phases"] = list;
-  WriteFileAtomically(a.out + "/summary.json", summary.dump(2) + "\n");
+  WriteFileAtomically(dir + "/summary.json", summary.dump(2) + "\n");
+  run_dir.Commit();
   std::cout << "summary: " << a.out << "/summary.json (RAS, metres)\n";
   return 0;
 }
@@ -173,7 +182,7 @@ void AddImportMriCommand(CLI::App& app, CommandRunner& run) {
   threshold->excludes(lung)->excludes(abdomen);
   lung->needs(abdomen);
   abdomen->needs(lung);
-  cmd->add_option("--out", args->out, "output directory (created)")->required();
+  cmd->add_option("--out", args->out, "output directory (replaced as a whole; see --force)")->required();
   cmd->add_option("--max-gap-mm", args->max_gap_mm, "largest lung-to-abdomen distance straight up, mm")
       ->capture_default_str();
   cmd->add_option("--smooth-sigma-mm", args->smooth_sigma_mm,
@@ -188,6 +197,8 @@ void AddImportMriCommand(CLI::App& app, CommandRunner& run) {
   cmd->add_option("--min-up", args->min_up, "a dome triangle's normal must have S component > this")
       ->capture_default_str();
   cmd->add_flag("--largest-component", args->largest_component, "keep only the largest connected piece");
+  cmd->add_flag("--force", args->force,
+                "write into an output directory holding files respira did not write (they are kept, never deleted)");
   cmd->callback([&run, args] {
     run = [args] {
       if (args->lung.empty() && std::isnan(args->threshold))

@@ -27,6 +27,7 @@ const char* TerminationTypeToString(TerminationType t) {
     case TerminationType::kUnstable: return "unstable";
     case TerminationType::kConstraintFailure: return "constraint_failure";
     case TerminationType::kStoppedByObserver: return "stopped_by_observer";
+    case TerminationType::kInterrupted: return "interrupted";
   }
   return "unknown";
 }

@@ -59,9 +59,13 @@ TEST_F(BicepsPhantomCli, ContractionFlexesTheElbowAndRelaxationLowersTheForearm)
                         tendon0 = Track(csv, "tendon", 0);
   size_t top = 0, tip_top = 0;
   double max_hinge_err = 0, max_axis_err = 0, max_carpus_link = 0, max_tendon_link = 0;
-  double max_fixed_move = 0;
+  double max_fixed_move = 0, max_elbow_angle_err = 0;
+  // The hinge's own monitor: region_b (humerus) relative to region_a
+  // (forearm) about +x, so minus the forearm's flexion.
+  const std::vector<double> elbow_angle = csv.Column("elbow.angle_rad");
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d w = Track(csv, "wrist", i), e = Track(csv, "elbow_forearm", i);
+    max_elbow_angle_err = std::max(max_elbow_angle_err, std::abs(elbow_angle[i] + Flexion(w, wrist0)));
     if (w.z() > Track(csv, "wrist", top).z()) top = i;
     if (csv.rows[i][csv.Col("fingertip.z_m")] > csv.rows[tip_top][csv.Col("fingertip.z_m")]) tip_top = i;
     // The hinge (at the origin, about x) holds: forearm points keep their
@@ -105,6 +109,8 @@ TEST_F(BicepsPhantomCli, ContractionFlexesTheElbowAndRelaxationLowersTheForearm)
   EXPECT_LT(max_carpus_link, 0.005);
   EXPECT_LT(max_tendon_link, 0.005);
   EXPECT_EQ(max_fixed_move, 0.0);
+  EXPECT_LT(max_elbow_angle_err, 1e-6) << "elbow.angle_rad against the wrist's flexion";
+  EXPECT_EQ(std::count(csv.header.begin(), csv.header.end(), "humerus.volume_m3"), 0) << "rigid: constant";
   // The belly thickens while the muscle contracts (volume kept).
   const std::vector<double> belly = csv.Column("belly_lateral.x_m");
   EXPECT_GT(*std::max_element(belly.begin(), belly.end()), 1.1 * belly[0]);

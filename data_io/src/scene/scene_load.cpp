@@ -94,7 +94,7 @@ class SceneParser {
     if (auto j = root.Optional("joints")) ParseJoints(*j);
     if (auto l = root.Optional("links")) ParseLinks(*l);
     if (auto c = root.Optional("contacts")) ParseContacts(*c);
-    if (auto m = root.Optional("monitors")) ParseMonitors(*m);
+    if (auto m = root.Optional("monitors")) ParseMonitors(*m, &scene.options);
     if (auto o = root.Optional("output")) {
       o->Keys({"directory"});
       if (auto d = o->Optional("directory")) {
@@ -696,8 +696,9 @@ class SceneParser {
 
   // ---- monitors
 
-  void ParseMonitors(const Node& n) {
-    n.Keys({"track"});
+  void ParseMonitors(const Node& n, sim::SimulationOptions* options) {
+    n.Keys({"track", "rigid_volumes"});
+    if (auto r = n.Optional("rigid_volumes")) options->monitor_rigid_volumes = r->Bool();
     auto track = n.Optional("track");
     if (!track) return;
     const size_t count = track->ArraySize();

@@ -5,7 +5,6 @@
 #include <cstring>
 #include <filesystem>
 #include <numeric>
-#include <regex>
 
 #include <nlohmann/json.hpp>
 
@@ -131,20 +130,45 @@ void SimulationOutput::Finish(const sim::Simulator<double>& s, const sim::Simula
   if (std::rename(partial.c_str(), monitors_path().c_str()) != 0)
     throw IoError(monitors_path(), "", std::string("cannot rename into place: ") + std::strerror(errno));
   finished_ = true;
-  if (frame_every_ >= 0) {
-    // Frames of an earlier, longer run in the same directory would otherwise
-    // linger next to this run's (the .pvd lists only this run's).
-    namespace fs = std::filesystem;
-    const std::regex pattern("frame_([0-9]{6})\\.vtp");
-    std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(directory_ + "/frames", ec)) {
-      std::smatch match;
-      const std::string name = entry.path().filename().string();
-      if (std::regex_match(name, match, pattern) && std::stoi(match[1].str()) >= frames_written())
-        fs::remove(entry.path(), ec);
-    }
-  }
   WriteFileAtomically(summary_path(), SummaryJson(s, summary, scene, rows_, frames_written()) + "\n");
+}
+
+OutputProjection SimulationOutput::Project(const sim::Model<double>& model, size_t monitor_columns, int64_t steps,
+                                           int monitor_every_n_steps, int frame_every_n_steps) {
+  // Samples at step 0, every `every` steps, and at the last step.
+  auto samples = [&](int every) -> int64_t {
+    if (steps <= 0) return 1;
+    if (every <= 0) return 2;
+    return steps / every + 1 + (steps % every != 0 ? 1 : 0);
+  };
+  OutputProjection p;
+  p.monitor_rows = samples(monitor_every_n_steps);
+  // "%.17g" and a separator: at most 24 characters a value (sign, 17 digits, '.', "e-308").
+  p.monitor_bytes = 24.0 * static_cast<double>(monitor_columns) * static_cast<double>(p.monitor_rows + 1);
+  if (frame_every_n_steps >= 0) {
+    p.frames = samples(frame_every_n_steps);
+    Eigen::Index triangles = 0;
+    for (const auto& r : model.regions) triangles += r.triangles.rows();
+    // Raw float64 points and the three point arrays (3 + 3 + 3 + 1 values),
+    // int64 connectivity and offsets, and the XML around them. An upper bound
+    // when the writer compresses.
+    p.frame_bytes = 80.0 * static_cast<double>(model.num_elements()) + 32.0 * static_cast<double>(triangles) + 4096;
+    p.pvd_bytes = 100.0 * static_cast<double>(p.frames) + 200;
+  }
+  p.total_bytes = p.monitor_bytes + static_cast<double>(p.frames) * p.frame_bytes + p.pvd_bytes + 8192;
+  return p;
+}
+
+std::string FormatBytes(double bytes) {
+  const char* units[] = {"B", "kB", "MB", "GB", "TB", "PB", "EB"};
+  int u = 0;
+  while (bytes >= 1000 && u < 6) {
+    bytes /= 1000;
+    ++u;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.3g %s", bytes, units[u]);
+  return buf;
 }
 
 std::string SummaryJson(const sim::Simulator<double>& s, const sim::SimulationSummary& summary,
@@ -168,7 +192,8 @@ std::string SummaryJson(const sim::Simulator<double>& s, const sim::SimulationSu
   j["wall_time_s"] = Number(summary.wall_time_s);
   j["critical_time_step_s"] = Number(summary.critical_time_step_s);
   j["warnings"] = summary.warnings;
-  if (summary.IsSolutionUsable()) {
+  if (summary.termination_type == sim::TerminationType::kCompleted ||
+      summary.termination_type == sim::TerminationType::kStoppedByObserver) {
     j["stop_reason"] = nullptr;
   } else {
     const sim::StopReason& r = summary.stop;

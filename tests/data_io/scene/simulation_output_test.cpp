@@ -9,6 +9,8 @@
 #include <sstream>
 
 #include "respira/data_io/atomic_file.h"
+#include "respira/data_io/error.h"
+#include "respira/data_io/run_directory.h"
 #include "respira/data_io/scene.h"
 #include "scene_test_util.h"
 
@@ -189,16 +191,34 @@ TEST(SimulationOutput, AbandonedRunLeavesNoFinalFiles) {
   EXPECT_FALSE(fs::exists(dir / "summary.json"));
 }
 
-TEST(SimulationOutput, StaleFramesOfALongerRunAreRemoved) {
-  testing::ScratchDir dir("sim_output_stale");
-  fs::create_directories(dir / "frames");
-  std::ofstream(dir / "frames/frame_000099.vtp") << "old";
-  std::ofstream(dir / "frames/notes.txt") << "kept";
-  Scene scene = BallScene(100, 5e-4, 0.0025);
-  RunBall(scene, dir.path());
-  EXPECT_FALSE(fs::exists(dir / "frames/frame_000099.vtp"));
-  EXPECT_TRUE(fs::exists(dir / "frames/notes.txt"));
-  EXPECT_TRUE(fs::exists(dir / "frames/frame_000000.vtp"));
+// A shorter run replacing a longer one through a RunDirectory: none of the
+// longer run's frames or summary linger, and a user's file is never removed
+// (it used to be, when its name matched frames/frame_*.vtp).
+TEST(SimulationOutput, ReplacingALongerRunLeavesNoStaleFrames) {
+  testing::ScratchDir root("sim_output_replace");
+  const std::string run = root / "run";
+  auto run_into = [&](double duration_s, bool force) {
+    Scene scene = BallScene(100, 5e-4, duration_s);
+    RunDirectory dir(run, {force, "test", "test"});
+    RunBall(scene, dir.staging());
+    dir.Commit();
+  };
+  run_into(0.01, false);  // 20 steps, a frame every 6: frames 0..4
+  ASSERT_TRUE(fs::exists(run + "/frames/frame_000004.vtp"));
+  std::ofstream(run + "/frames/frame_000099.vtp") << "the user's";
+  EXPECT_THROW(run_into(0.0025, false), IoError);  // a file respira did not write
+  ASSERT_TRUE(fs::exists(run + "/frames/frame_000004.vtp")) << "the earlier run stays intact";
+  run_into(0.0025, true);  // 5 steps: frames 0, 1
+  EXPECT_TRUE(fs::exists(run + "/frames/frame_000001.vtp"));
+  EXPECT_FALSE(fs::exists(run + "/frames/frame_000002.vtp"));
+  EXPECT_FALSE(fs::exists(run + "/frames/frame_000004.vtp"));
+  std::ifstream kept(run + "/frames/frame_000099.vtp");
+  std::string text;
+  std::getline(kept, text);
+  EXPECT_EQ(text, "the user's");
+  const Json summary = Json::parse(ReadFileToString(run + "/summary.json"));
+  EXPECT_EQ(summary["steps"], 5);
+  EXPECT_EQ(summary["outputs"]["frames"], 2);
 }
 
 }  // namespace

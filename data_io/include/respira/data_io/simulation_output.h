@@ -24,6 +24,10 @@
 // progress). summary.json is written
 // last: its presence means the run's outputs are complete.
 //
+// The directory should be fresh: a run that replaces an earlier one writes
+// into a RunDirectory's staging directory (run_directory.h), so no file of
+// the earlier run lingers beside this one's, and no other file is touched.
+//
 // After an unstable run the simulator holds the last good state: Finish
 // records it (a last monitor row and frame, if not already written), so the
 // monitors end at the last good step.
@@ -36,6 +40,20 @@
 #include "respira/sim/simulator.h"
 
 namespace respira::data_io {
+
+// What a run will write, estimated before it starts (simulate prints it and
+// refuses runs that would write more than a limit).
+struct OutputProjection {
+  int64_t monitor_rows = 0;
+  int64_t frames = 0;
+  double monitor_bytes = 0;  // monitors.csv
+  double frame_bytes = 0;    // one frame, uncompressed (an upper bound if compressed)
+  double pvd_bytes = 0;
+  double total_bytes = 0;    // all of the run's files
+};
+
+// "1.23 GB" (decimal units).
+std::string FormatBytes(double bytes);
 
 class SimulationOutput {
  public:
@@ -52,15 +70,19 @@ class SimulationOutput {
   // step at which a row or a frame is due: gcd of the two (ignoring 0 / < 0).
   static int ObserverInterval(int monitor_every_n_steps, int frame_every_n_steps);
 
+  // The outputs of a run of `steps` steps of `model` with these intervals (as
+  // for the constructor) and `monitor_columns` monitor columns. Pure.
+  static OutputProjection Project(const sim::Model<double>& model, size_t monitor_columns, int64_t steps,
+                                  int monitor_every_n_steps, int frame_every_n_steps);
+
   // Records the simulator's current state: a CSV row if simulator.steps() is
   // a multiple of monitor_every_n_steps (or is 0), a frame likewise. Calling
   // it twice at the same step writes nothing new.
   void Observe(const sim::Simulator<double>& simulator);
 
   // Records the final state (if not yet recorded), closes and renames
-  // monitors.csv, writes the .pvd and summary.json. Stale frame files of an
-  // earlier run in the same directory (frame numbers past this run's last) are
-  // removed. `scene` is stored in summary.json ("scene").
+  // monitors.csv, writes the .pvd and summary.json. `scene` is stored in
+  // summary.json ("scene").
   void Finish(const sim::Simulator<double>& simulator, const sim::SimulationSummary& summary,
               const std::string& scene);
 

@@ -49,6 +49,8 @@ struct SimulationOptions {
   // The observer passed to Run is called at t = 0, every this many steps, and
   // at the end. 0: only at the start and the end.
   int monitor_every_n_steps = 10;
+  // Monitor the volume of closed rigid regions too (constant: off by default).
+  bool monitor_rigid_volumes = false;
   struct Constraints {
     int max_sweeps = 100;  // Gauss-Seidel sweeps over coupled constraints
   } constraints;
@@ -66,6 +68,10 @@ enum class TerminationType {
   kUnstable,           // non-finite value or excessive motion (see stop)
   kConstraintFailure,  // a constraint could not be satisfied
   kStoppedByObserver,  // the observer returned false
+  // Stopped on a request from outside (SIGINT, SIGTERM): the caller's observer
+  // returned false for it and the caller sets this (the Simulator cannot tell
+  // why its observer said stop). The state is that of a completed step.
+  kInterrupted,
 };
 const char* TerminationTypeToString(TerminationType t);
 
@@ -94,7 +100,8 @@ struct SimulationSummary {
 
   bool IsSolutionUsable() const {
     return termination_type == TerminationType::kCompleted ||
-           termination_type == TerminationType::kStoppedByObserver;
+           termination_type == TerminationType::kStoppedByObserver ||
+           termination_type == TerminationType::kInterrupted;
   }
   std::string BriefReport() const;
   std::string FullReport() const;
@@ -120,11 +127,20 @@ class Simulator {
   const StopReason& stop_reason() const { return stop_; }
   TerminationType failure_type() const { return failure_; }
 
-  // Monitor columns with units, e.g. "time_s", "sphere.volume_m3",
-  // "sphere.pressure_Pa", "sphere.kinetic_energy_J", "sphere.centroid_x_m",
-  // "tip.x_m", and the values of the current state in the same order.
+  // Monitor columns with units, and the values of the current state in the
+  // same order: "time_s"; per region "<r>.volume_m3" (closed regions without a
+  // compartment of the same name; rigid ones only with
+  // options.monitor_rigid_volumes, their volume being constant),
+  // "<r>.kinetic_energy_J", "<r>.centroid_{x,y,z}_m"; per compartment
+  // "<c>.volume_m3", "<c>.pressure_Pa", "<c>.residual_m3"; per tracked element
+  // "<t>.{x,y,z}_m"; per joint "<j>.angle_rad" (JointAngle).
   const std::vector<std::string>& MonitorColumns() const { return columns_; }
   std::vector<double> SampleMonitors() const;
+  // The rotation of joint `joint`'s body b relative to its body a since the
+  // simulator was made (the rest pose), rad: for a hinge the signed angle
+  // about its axis (right-hand rule, axis_a_body), in [-pi, pi]; for a ball
+  // joint the total rotation angle, in [0, pi].
+  double JointAngle(int joint) const;
 
   // Compartment pressures of the last step, Pa (gauge, positive compressed).
   const std::vector<T>& CompartmentPressures() const { return ws_.pressure_Pa; }
@@ -142,7 +158,10 @@ class Simulator {
   SimulationOptions options_;
   mutable StepWorkspace<T> ws_;
   Matrix3X<T> velocity_scratch_;
+  Eigen::Quaterniond JointRelativeRotation(const Joint& j) const;  // R_a^T R_b now
   std::vector<std::string> columns_;
+  std::vector<uint8_t> monitor_region_volume_;       // per region: a volume column
+  std::vector<Eigen::Quaterniond> joint_rest_relative_;  // per joint, at construction
   double time_s_ = 0.0;
   int64_t steps_ = 0;
   StopReason stop_;

@@ -60,6 +60,17 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
       throw std::invalid_argument("Model: element " + std::to_string(i) + " has no positive mass");
     if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
   }
+  // A compartment none of whose elements can move keeps its volume by itself,
+  // and its projection has nothing to move (it used to fail at step 0 with
+  // "no real solution"): a modelling error, named here.
+  for (const auto& c : model_->compartments) {
+    bool movable = c.vertices.empty();
+    for (Index e : c.vertices) movable |= !model_->fixed[e];
+    if (!movable)
+      throw std::invalid_argument("Model: compartment '" + c.name + "': all " + std::to_string(c.vertices.size()) +
+                                  " of its elements are fixed, so its volume constraint has nothing to move; "
+                                  "free some of them or remove the compartment");
+  }
   size_t max_corners = 0;
   for (const auto& c : model_->compartments) max_corners = std::max<size_t>(max_corners, 3 * c.triangles.rows());
   ws_.corner_gradient.setZero(3, static_cast<Eigen::Index>(max_corners));
@@ -109,16 +120,24 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
         ws_.shortest_edge_m[b] = std::min(ws_.shortest_edge_m[b], len);
       }
   }
-  // Monitor columns.
-  columns_.push_back("time_s");
-  for (const Region<T>& r : model_->regions) {
+  // Monitor columns (MonitorColumns in simulator.h).
+  monitor_region_volume_.assign(model_->regions.size(), 0);
+  for (size_t r = 0; r < model_->regions.size(); ++r) {
+    const Region<T>& region = model_->regions[r];
     bool has_compartment = false;
-    for (const auto& c : model_->compartments) has_compartment |= (c.name == r.name);
-    if (r.closed && !has_compartment) columns_.push_back(r.name + ".volume_m3");
-    columns_.push_back(r.name + ".kinetic_energy_J");
-    columns_.push_back(r.name + ".centroid_x_m");
-    columns_.push_back(r.name + ".centroid_y_m");
-    columns_.push_back(r.name + ".centroid_z_m");
+    for (const auto& c : model_->compartments) has_compartment |= (c.name == region.name);
+    bool rigid = false;  // a rigid body's volume is constant: only on request
+    for (const RigidBody<T>& b : model_->rigid_bodies) rigid |= (b.region == static_cast<int>(r));
+    monitor_region_volume_[r] = region.closed && !has_compartment && (!rigid || options_.monitor_rigid_volumes);
+  }
+  columns_.push_back("time_s");
+  for (size_t r = 0; r < model_->regions.size(); ++r) {
+    const std::string& name = model_->regions[r].name;
+    if (monitor_region_volume_[r]) columns_.push_back(name + ".volume_m3");
+    columns_.push_back(name + ".kinetic_energy_J");
+    columns_.push_back(name + ".centroid_x_m");
+    columns_.push_back(name + ".centroid_y_m");
+    columns_.push_back(name + ".centroid_z_m");
   }
   for (const auto& c : model_->compartments) {
     columns_.push_back(c.name + ".volume_m3");
@@ -130,6 +149,34 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     columns_.push_back(t.name + ".y_m");
     columns_.push_back(t.name + ".z_m");
   }
+  for (const Joint& j : model_->joints) {
+    columns_.push_back(j.name + ".angle_rad");
+    joint_rest_relative_.push_back(JointRelativeRotation(j));
+  }
+}
+
+template <typename T>
+Eigen::Quaterniond Simulator<T>::JointRelativeRotation(const Joint& j) const {
+  auto orientation = [&](int body) -> Eigen::Quaterniond {
+    if (body < 0) return Eigen::Quaterniond::Identity();  // the world
+    const auto& q = model_->rigid_bodies.at(body).orientation;
+    return Eigen::Quaterniond(ValueOf(q.w()), ValueOf(q.x()), ValueOf(q.y()), ValueOf(q.z()));
+  };
+  return orientation(j.body_a).conjugate() * orientation(j.body_b);
+}
+
+template <typename T>
+double Simulator<T>::JointAngle(int joint) const {
+  const Joint& j = model_->joints.at(joint);
+  // The rotation of b relative to a since the start, in a's frame:
+  // R_a^T R_b (R_a^T R_b)_0^T. For a hinge it turns about axis_a_body.
+  Eigen::Quaterniond d = JointRelativeRotation(j) * joint_rest_relative_.at(joint).conjugate();
+  if (d.w() < 0) d.coeffs() = -d.coeffs();  // the same rotation, angle in [-pi, pi]
+  if (j.type == JointType::kHinge) {
+    const Eigen::Vector3d axis = j.axis_a_body.normalized();
+    return 2.0 * std::atan2(d.vec().dot(axis), d.w());
+  }
+  return 2.0 * std::atan2(d.vec().norm(), d.w());
 }
 
 template <typename T>
@@ -321,9 +368,7 @@ std::vector<double> Simulator<T>::SampleMonitors() const {
   out.push_back(time_s_);
   for (size_t r = 0; r < model_->regions.size(); ++r) {
     const Region<T>& reg = model_->regions[r];
-    bool has_compartment = false;
-    for (const auto& c : model_->compartments) has_compartment |= (c.name == reg.name);
-    if (reg.closed && !has_compartment) out.push_back(ValueOf(RegionVolume(static_cast<int>(r))));
+    if (monitor_region_volume_[r]) out.push_back(ValueOf(RegionVolume(static_cast<int>(r))));
     out.push_back(ValueOf(KineticEnergy(static_cast<int>(r))));
     Vec3<T> c = Vec3<T>::Zero();
     for (Index i : reg.elements) c += model_->x.col(i);
@@ -338,6 +383,7 @@ std::vector<double> Simulator<T>::SampleMonitors() const {
   }
   for (const TrackedElement& t : model_->tracked)
     for (int k = 0; k < 3; ++k) out.push_back(ValueOf(model_->x(k, t.element)));
+  for (size_t j = 0; j < model_->joints.size(); ++j) out.push_back(JointAngle(static_cast<int>(j)));
   return out;
 }
 
