@@ -162,12 +162,14 @@ int RunSimulate(const SimulateArgs& a) {
     return kExitSuccess;
   }
 
+  // Before the staging directory exists: a signal from here on ends in a
+  // consistent run (at worst of 0 steps), never in a half-made directory.
+  InterruptGuard interrupt;
   data_io::RunDirectory run_dir(
       out, {a.force, CommandLine(a, out), std::string(kVersion) + " (git " + kGitCommit + ")"});
   data_io::SimulationOutput output(run_dir.staging(), monitor_every, scene.frame_every_n_steps);
   Progress progress(total, "steps", Progress::StderrIsTerminal());
   sim::SimulationSummary summary;
-  InterruptGuard interrupt;
   summary = simulator.Run([&](const sim::Simulator<double>& s) {
     output.Observe(s);
     progress.Update(s.steps(), "t = " + Seconds(s.time_s()));

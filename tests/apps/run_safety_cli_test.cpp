@@ -233,6 +233,10 @@ TEST_F(RunSafety, ForeignDirectoryIsRefusedUnlessForcedAndItsFilesAreKept) {
 pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
   const pid_t pid = ::fork();
   if (pid == 0) {
+    // Whatever the test runner ignores (a background job ignores SIGINT), the
+    // program starts with the default dispositions, as from a terminal.
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(fd, 1);
     ::dup2(fd, 2);
@@ -320,6 +324,30 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
   // The manifest lists exactly the run's files.
   const Json manifest = Json::parse(Read(Path("run/.respira_manifest.json")));
   EXPECT_EQ(static_cast<int>(manifest["files"].size()), frames + 3);  // + monitors, pvd, summary
+}
+
+// Ctrl-C: the same consistent stop, exit 130, the summary naming SIGINT.
+TEST_F(RunSafety, SigintStopsAtAStepAndExits130) {
+  MakeSphere();
+  const pid_t pid = Spawn({"simulate", Path("s/scene.json"), "--out", Path("run"), "--duration-s", "1000",
+                           "--max-output-gb", "1000"},
+                          Path("log.txt"));
+  ASSERT_GT(pid, 0);
+  const std::string partial = Path(".run.respira-staging-" + std::to_string(pid) + "/monitors.csv.partial");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
+  while (LineCount(partial) < 3 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_GE(LineCount(partial), 3u) << Read(Path("log.txt"));
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << Read(Path("log.txt"));
+  EXPECT_EQ(WEXITSTATUS(status), 130) << Read(Path("log.txt"));
+  const Json s = Json::parse(Read(Path("run/summary.json")));
+  EXPECT_EQ(s["termination_type"], "interrupted");
+  EXPECT_EQ(s["stop_reason"]["what"], "interrupted by SIGINT");
+  EXPECT_EQ(static_cast<int>(ReadCsv(Path("run/monitors.csv")).rows.size()), s["outputs"]["monitor_rows"].get<int>());
+  EXPECT_TRUE(StagingDirs().empty());
 }
 
 // Issue 8 item 2: importing a 3-phase image and then a 1-phase image into the
