@@ -346,7 +346,8 @@ TEST_F(RunSafety, SigintStopsAtAStepAndExits130) {
   const Json s = Json::parse(Read(Path("run/summary.json")));
   EXPECT_EQ(s["termination_type"], "interrupted");
   EXPECT_EQ(s["stop_reason"]["what"], "interrupted by SIGINT");
-  EXPECT_EQ(static_cast<int>(ReadCsv(Path("run/monitors.csv")).rows.size()), s["outputs"]["monitor_rows"].get<int>());
+  EXPECT_EQ(static_cast<int>(ReadCsv(Path("run/monitors.csv")).rows.size()),
+            s["outputs"]["monitor_rows"].get<int>());
   EXPECT_TRUE(StagingDirs().empty());
 }
 
