@@ -257,10 +257,23 @@ MarkerTrajectories ParseC3d(const std::string& bytes, const std::string& name, s
   const int64_t h_analog_per_frame = rd.U16(18);
   const double h_rate = rd.F32(20);
 
+  if (h_data_start < 2)
+    throw IoError(name, "header word 9 (data start block)",
+                  "is " + std::to_string(h_data_start) + "; the data starts at block 3 or later");
+
   // ---- parameter section
+  // Some real files declare a parameter block count that runs into the data
+  // (the header and the parameter header disagree; read_NOTworking2.c3d).
+  // ezc3d and Vicon's reader walk the groups up to the terminating entry and
+  // trust the data start: so does respira, with a warning, and the walk must
+  // then end before the data.
+  const bool overlap = param_nblocks > 0 && param_block + param_nblocks > static_cast<unsigned>(h_data_start);
   size_t limit = size;
   std::string limit_what = "the end of the file (truncated parameter section)";
-  if (param_nblocks > 0 && param_off + param_nblocks * kBlock < size) {
+  if (overlap && static_cast<size_t>(h_data_start - 1) * kBlock < size) {
+    limit = static_cast<size_t>(h_data_start - 1) * kBlock;
+    limit_what = "the point data start (header word 9: block " + std::to_string(h_data_start) + ")";
+  } else if (param_nblocks > 0 && param_off + param_nblocks * kBlock < size) {
     limit = param_off + param_nblocks * kBlock;
     limit_what = "the " + std::to_string(param_nblocks) + " block(s) of the parameter section";
   }
@@ -270,21 +283,13 @@ MarkerTrajectories ParseC3d(const std::string& bytes, const std::string& name, s
   const C3dParameter* p_data_start = Find(params, "POINT", "DATA_START");
   int64_t param_data_start = -1;
   Count(p_data_start, &param_data_start);
-  if (h_data_start < 2)
-    throw IoError(name, "header word 9 (data start block)",
-                  "is " + std::to_string(h_data_start) + "; the data starts at block 3 or later");
-  if (param_nblocks > 0 && param_block + param_nblocks > h_data_start) {
-    // The parameter section would overlap the data: the header and the
-    // parameter header disagree on where things are (read_NOTworking2.c3d).
-    std::string msg = "the parameter section claims " + std::to_string(param_nblocks) + " blocks (blocks " +
-                      std::to_string(param_block) + "-" + std::to_string(param_block + param_nblocks - 1) +
-                      ") but header word 9 puts the point data at block " + std::to_string(h_data_start) +
-                      ": the sections overlap, the file layout is inconsistent";
-    if (param_data_start >= 0 && param_data_start != h_data_start)
-      msg += "; POINT:DATA_START is " + std::to_string(param_data_start) + ", not " + std::to_string(h_data_start);
-    if (h_first == 0) msg += "; the header's first frame is 0 (C3D frame numbers start at 1)";
-    throw IoError(name, "parameter header byte 3 (number of parameter blocks)", msg);
-  }
+  if (overlap)
+    warn.push_back(name + ": parameter header byte 3 (number of parameter blocks): claims " +
+                   std::to_string(param_nblocks) + " blocks (blocks " + std::to_string(param_block) + "-" +
+                   std::to_string(param_block + param_nblocks - 1) + "), overlapping the point data that header "
+                   "word 9 starts at block " + std::to_string(h_data_start) +
+                   "; read the parameters up to their terminating entry and trusted the data start (as ezc3d "
+                   "and Vicon do)");
   if (param_data_start >= 0 && param_data_start != h_data_start)
     warn.push_back(name + ": POINT:DATA_START is " + std::to_string(param_data_start) +
                    " but header word 9 says block " + std::to_string(h_data_start) + "; used the header");

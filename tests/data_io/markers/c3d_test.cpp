@@ -273,21 +273,67 @@ TEST(C3dRead, OptotrakTruncatedDataReadsStoredFramesWithWarning) {
   EXPECT_NE(r.warnings[0].find("1149"), std::string::npos) << r.warnings[0];
 }
 
-TEST(C3dRead, MalformedFileNamesTheInconsistentLayout) {
-  // read_NOTworking2.c3d: its parameter header claims 8 parameter blocks
-  // (blocks 2-9) while header word 9 starts the point data at block 5, and
-  // POINT:DATA_START is 0. The sections cannot both be right.
+// issue 9 section 2: a parameter block count that overlaps the data start is
+// read as ezc3d and Vicon read it (parameters up to the terminating entry,
+// data where header word 9 says), with a warning. Vicon.c3d claims 27
+// parameter blocks (2-28) and its data starts at block 29; forged to claim 40,
+// it must give exactly the clean file's values.
+TEST(C3dRead, ParameterBlockCountOverlappingTheDataIsReadWithAWarning) {
+  std::string b = Bytes("Vicon.c3d");
+  ASSERT_EQ(static_cast<unsigned char>(b[512 + 2]), 27);
+  b[512 + 2] = 40;
+  std::vector<std::string> warnings;
+  rd::C3dReadResult forged;
+  const rd::MarkerTrajectories m = rd::ParseC3d(b, "forged.c3d", &warnings, &forged);
+  const rd::C3dReadResult clean = rd::ReadC3d(kDir + "Vicon.c3d");
+  EXPECT_EQ(m.labels, clean.markers.labels);
+  EXPECT_EQ(m.frames(), 580);
+  EXPECT_EQ(m.rate_hz, clean.markers.rate_hz);
+  EXPECT_EQ(forged.analog_samples_per_frame, 760);
+  EXPECT_EQ(forged.parameters.size(), clean.parameters.size());
+  // Bit for bit, NaN (occluded) where the clean file has NaN.
+  ASSERT_EQ(m.positions_m.rows(), clean.markers.positions_m.rows());
+  ASSERT_EQ(m.positions_m.cols(), clean.markers.positions_m.cols());
+  EXPECT_TRUE((m.positions_m.array() == clean.markers.positions_m.array() ||
+               (m.positions_m.array().isNaN() && clean.markers.positions_m.array().isNaN()))
+                  .all());
+  EXPECT_DOUBLE_EQ(m.positions_m(0, 0) * 1e3, 44.16278839111328);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("forged.c3d"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("claims 40 blocks (blocks 2-41)"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("block 29"), std::string::npos) << warnings[0];
+  // A parameter section that really runs into the data stays an error: the
+  // terminating entry's "next" pointer pushed past the data start.
+  std::string c = Bytes("Vicon.c3d");
+  c[512 + 2] = 40;
+  c[16] = 3;  // data start block 3: parameters (blocks 2-28) cannot end before it
+  c[17] = 0;
   try {
-    rd::ReadC3d(kDir + "read_NOTworking2.c3d");
-    FAIL() << "read_NOTworking2.c3d was accepted";
+    rd::ParseC3d(c, "overlapping.c3d");
+    FAIL() << "accepted parameters running into the data";
   } catch (const rd::IoError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("read_NOTworking2.c3d"), std::string::npos) << w;
-    EXPECT_EQ(e.field(), "parameter header byte 3 (number of parameter blocks)");
-    EXPECT_NE(w.find("claims 8 blocks (blocks 2-9)"), std::string::npos) << w;
-    EXPECT_NE(w.find("point data at block 5"), std::string::npos) << w;
-    EXPECT_NE(w.find("POINT:DATA_START is 0"), std::string::npos) << w;
+    EXPECT_NE(std::string(e.what()).find("point data start (header word 9: block 3)"), std::string::npos) << e.what();
   }
+}
+
+// read_NOTworking2.c3d: its parameter header claims 8 parameter blocks
+// (blocks 2-9) while header word 9 starts the point data at block 5. It now
+// reads with a warning, with the values of the copy whose byte is repaired.
+TEST(C3dRead, MalformedFileReadsWithAWarningAsIfRepaired) {
+  std::vector<std::string> warnings;
+  const rd::C3dReadResult r = rd::ReadC3d(kDir + "read_NOTworking2.c3d");
+  std::string b = Bytes("read_NOTworking2.c3d");
+  b[512 + 2] = 3;
+  const rd::MarkerTrajectories fixed = rd::ParseC3d(b, "fixed.c3d");
+  EXPECT_EQ(r.markers.frames(), 670);
+  EXPECT_EQ(r.markers.positions_m, fixed.positions_m);
+  ASSERT_GE(r.warnings.size(), 2u);
+  bool overlap = false, data_start = false;
+  for (const std::string& w : r.warnings) {
+    overlap |= w.find("claims 8 blocks (blocks 2-9)") != std::string::npos && w.find("block 5") != std::string::npos;
+    data_start |= w.find("POINT:DATA_START is 0") != std::string::npos;
+  }
+  EXPECT_TRUE(overlap && data_start) << ::testing::PrintToString(r.warnings);
 }
 
 TEST(C3dRead, MalformedFileReadsOnceItsBlockCountIsRepaired) {

@@ -84,7 +84,11 @@ struct C3dReadResult {
 };
 
 // Reads a C3D file. A data section shorter than announced is read up to its
-// last complete frame with a warning (ezc3d does the same); truncation inside
+// last complete frame with a warning (ezc3d does the same). A parameter block
+// count (parameter section byte 3) that overlaps the data start (header word
+// 9), as some real files have, is read as ezc3d and Vicon read it: the
+// parameters up to their terminating entry, the data where header word 9
+// says, with a warning. Truncation inside
 // the header or the parameter section, bad pointers, sizes that disagree and
 // unknown units are IoErrors.
 C3dReadResult ReadC3d(const std::string& path);
