@@ -7,11 +7,13 @@
 // read in the file before that count has been checked against the bytes left;
 // every error is an IoError naming the input (`name`), the place (line or
 // element) and the problem.
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -32,6 +34,12 @@ inline std::string LineField(int64_t line) { return "line " + std::to_string(lin
 class MeshBuilder {
  public:
   MeshBuilder(std::string name, LengthUnit unit) : name_(std::move(name)), unit_(unit) {}
+
+  // The file states its unit (a comment, a title): it replaces the caller's.
+  void DeclareUnit(LengthUnit u) {
+    unit_ = u;
+    unit_declared_ = true;
+  }
 
   const std::string& name() const { return name_; }
   // Indices in messages are shown as in the file: 0-based, or 1-based (OBJ).
@@ -85,6 +93,7 @@ class MeshBuilder {
       }
     Mesh m;
     m.unit = unit_;
+    m.unit_declared = unit_declared_;
     m.V.resize(nv, 3);
     for (int64_t i = 0; i < nv; ++i)
       for (int k = 0; k < 3; ++k) m.V(i, k) = xyz_[static_cast<size_t>(3 * i + k)];
@@ -109,6 +118,7 @@ class MeshBuilder {
 
   std::string name_;
   LengthUnit unit_;
+  bool unit_declared_ = false;
   std::vector<double> xyz_;
   std::vector<int32_t> tri_;
   std::vector<int64_t> where_;
@@ -144,6 +154,32 @@ inline bool EqualsNoCase(std::string_view a, std::string_view b) {
     if (x != y) return false;
   }
   return true;
+}
+
+// The length unit a free-text comment declares, as respira writes it and as
+// other tools commonly do: "unit: mm", "units = m", "unit m", "respira_unit_mm"
+// (the word "unit" or "units", case-insensitive, then ':', '=', '_' or blanks,
+// then a unit LengthUnitFromString knows). nullopt if the text declares none
+// ("unit test" declares nothing).
+inline std::optional<LengthUnit> DeclaredUnit(std::string_view text) {
+  auto lower = [](char c) { return static_cast<char>(std::tolower(static_cast<unsigned char>(c))); };
+  auto alnum = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; };
+  for (size_t p = 0; p + 4 <= text.size(); ++p) {
+    if (lower(text[p]) != 'u' || lower(text[p + 1]) != 'n' || lower(text[p + 2]) != 'i' || lower(text[p + 3]) != 't')
+      continue;
+    if (p > 0 && alnum(text[p - 1])) continue;  // "community"
+    size_t q = p + 4;
+    if (q < text.size() && lower(text[q]) == 's') ++q;
+    const size_t sep = q;
+    while (q < text.size() && (text[q] == ':' || text[q] == '=' || text[q] == '_' || text[q] == ' ' || text[q] == '\t'))
+      ++q;
+    if (q == sep) continue;  // "unitary"
+    const size_t b = q;
+    while (q < text.size() && std::isalpha(static_cast<unsigned char>(text[q]))) ++q;
+    if (q == b || (q < text.size() && alnum(text[q]))) continue;  // "unit 3d"
+    if (auto u = LengthUnitFromString(std::string(text.substr(b, q - b)))) return u;
+  }
+  return std::nullopt;
 }
 
 // Whole-token number parsing, independent of the C locale. A leading '+' is

@@ -1,6 +1,7 @@
 // Wavefront OBJ: "v x y z [w | r g b]" and "f i[/t][/n] ..." lines (1-based
 // indices, negative = relative to the last vertex defined). Texture
-// coordinates, normals, groups, materials, lines and points are ignored.
+// coordinates, normals, groups, materials, lines and points are ignored. The
+// first '#' comment that declares a unit ("# ... unit: mm") sets the mesh's.
 #include "mesh/mesh_parse_util.h"
 
 namespace respira::data_io::mesh_detail {
@@ -12,9 +13,17 @@ Mesh ParseObj(std::string_view bytes, const std::string& name, LengthUnit unit) 
   std::string_view line;
   std::vector<std::string_view> tok;
   std::vector<int64_t> idx;
+  bool declared = false;
   while (lines.Next(line)) {
     const size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    if (hash != std::string_view::npos) {
+      if (!declared)
+        if (const auto u = DeclaredUnit(line.substr(hash + 1))) {
+          b.DeclareUnit(*u);
+          declared = true;
+        }
+      line = line.substr(0, hash);
+    }
     SplitWs(line, tok);
     if (tok.empty()) continue;
     const std::string field = LineField(lines.line());

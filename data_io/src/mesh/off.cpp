@@ -9,12 +9,20 @@ namespace respira::data_io::mesh_detail {
 
 namespace {
 
-// Next non-blank line, comments stripped, split into tokens.
-bool NextTokens(LineReader& lines, std::vector<std::string_view>& tok) {
+// Next non-blank line, comments stripped, split into tokens. The first
+// comment that declares a unit ("# ... unit: mm") sets the builder's.
+bool NextTokens(LineReader& lines, std::vector<std::string_view>& tok, MeshBuilder& b, bool& declared) {
   std::string_view line;
   while (lines.Next(line)) {
     const size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    if (hash != std::string_view::npos) {
+      if (!declared)
+        if (const auto u = DeclaredUnit(line.substr(hash + 1))) {
+          b.DeclareUnit(*u);
+          declared = true;
+        }
+      line = line.substr(0, hash);
+    }
     SplitWs(line, tok);
     if (!tok.empty()) return true;
   }
@@ -25,9 +33,10 @@ bool NextTokens(LineReader& lines, std::vector<std::string_view>& tok) {
 
 Mesh ParseOff(std::string_view bytes, const std::string& name, LengthUnit unit) {
   MeshBuilder b(name, unit);
+  bool declared = false;
   LineReader lines(bytes);
   std::vector<std::string_view> tok;
-  if (!NextTokens(lines, tok)) throw IoError(name, "header", "empty file (expected 'OFF')");
+  if (!NextTokens(lines, tok, b, declared)) throw IoError(name, "header", "empty file (expected 'OFF')");
   const std::string_view head = tok[0];
   const bool ok_head = head.size() >= 3 && head.substr(head.size() - 3) == "OFF" &&
                        (head == "OFF" || head == "COFF" || head == "NOFF" || head == "CNOFF" ||
@@ -37,7 +46,7 @@ Mesh ParseOff(std::string_view bytes, const std::string& name, LengthUnit unit) 
   if (!counts.empty() && counts[0] == "BINARY")
     throw IoError(name, LineField(lines.line()), "binary OFF is not supported (write it as ASCII OFF)");
   if (counts.empty()) {
-    if (!NextTokens(lines, tok)) throw IoError(name, "counts", "missing the line 'vertices faces edges'");
+    if (!NextTokens(lines, tok, b, declared)) throw IoError(name, "counts", "missing the line 'vertices faces edges'");
     counts = tok;
   }
   const std::string cfield = LineField(lines.line());
@@ -52,7 +61,7 @@ Mesh ParseOff(std::string_view bytes, const std::string& name, LengthUnit unit) 
   b.ReserveVertices(nv);
   b.ReserveTriangles(nf);
   for (int64_t i = 0; i < nv; ++i) {
-    if (!NextTokens(lines, tok))
+    if (!NextTokens(lines, tok, b, declared))
       throw IoError(name, "vertex " + std::to_string(i),
                     "file ends early: " + std::to_string(nv) + " vertices announced, " + std::to_string(i) + " found");
     const std::string field = LineField(lines.line());
@@ -62,7 +71,7 @@ Mesh ParseOff(std::string_view bytes, const std::string& name, LengthUnit unit) 
   }
   std::vector<int64_t> idx;
   for (int64_t f = 0; f < nf; ++f) {
-    if (!NextTokens(lines, tok))
+    if (!NextTokens(lines, tok, b, declared))
       throw IoError(name, "face " + std::to_string(f),
                     "file ends early: " + std::to_string(nf) + " faces announced, " + std::to_string(f) + " found");
     const std::string field = LineField(lines.line());

@@ -4,6 +4,8 @@
 // element's list "vertex_indices" (or "vertex_index"; any integer count and
 // index types). Every other property and element (normals, colours, edges,
 // materials, ...) is skipped. Elements may come in any order.
+// Unit: the first comment (or obj_info) that declares one ("comment ...
+// unit: mm", see DeclaredUnit) sets the mesh's unit.
 // Write: "vertex" with x, y, z and "face" with "list uchar int vertex_indices";
 // ASCII with shortest round-trip decimals, binary little-endian float32.
 #include <array>
@@ -124,14 +126,21 @@ Mesh ParsePly(std::string_view bytes, const std::string& name, LengthUnit unit) 
   std::vector<std::string_view> tok;
   if (!lines.Next(line) || Trim(line) != "ply") throw IoError(name, "line 1", "not a PLY file (expected 'ply')");
   Encoding enc = Encoding::kAscii;
-  bool have_format = false, have_end = false;
+  bool have_format = false, have_end = false, unit_declared = false;
   std::vector<Element> elements;
   while (lines.Next(line)) {
     SplitWs(line, tok);
     const std::string field = LineField(lines.line());
     if (tok.empty()) continue;
     const std::string_view kw = tok[0];
-    if (kw == "comment" || kw == "obj_info") continue;
+    if (kw == "comment" || kw == "obj_info") {
+      if (!unit_declared)
+        if (const auto u = DeclaredUnit(line.substr(kw.size()))) {
+          unit = *u;
+          unit_declared = true;
+        }
+      continue;
+    }
     if (kw == "end_header") {
       have_end = true;
       break;
@@ -224,6 +233,7 @@ Mesh ParsePly(std::string_view bytes, const std::string& name, LengthUnit unit) 
   }
 
   MeshBuilder b(name, unit);
+  if (unit_declared) b.DeclareUnit(unit);
   b.ReserveVertices(int64_t(vertex_el->count));
   if (face_el) b.ReserveTriangles(int64_t(face_el->count));
   ValueReader r(body, enc, name, body_line);

@@ -6,6 +6,8 @@
 //
 // Binary: 80-byte header, uint32 triangle count (little-endian), then per
 // triangle 12 float32 (normal, 3 corners) and a uint16 attribute: 50 bytes.
+// Unit: declared in the binary header or the ASCII solid's name, as respira
+// writes them ("respira binary STL; unit: mm", "solid respira_unit_mm").
 #include <unordered_map>
 
 #include <Eigen/Geometry>
@@ -74,6 +76,9 @@ Mesh ParseStlBinary(std::string_view bytes, const std::string& name, LengthUnit 
                       " bytes follow the header (truncated file, or an ASCII STL read as binary)");
   // Trailing bytes after the last triangle are tolerated (some exporters pad).
   MeshBuilder b(name, unit);
+  // The header is free text (respira's: "respira binary STL; unit: mm").
+  const std::string_view header = bytes.substr(0, 80);
+  if (const auto u = DeclaredUnit(header.substr(0, header.find('\0')))) b.DeclareUnit(*u);
   b.ReserveTriangles(n);
   Welder w(b);
   for (uint32_t t = 0; t < n; ++t) {
@@ -102,7 +107,8 @@ Mesh ParseStlAscii(std::string_view bytes, const std::string& name, LengthUnit u
   };
   if (!tr.Next(t) || !EqualsNoCase(t, "solid"))
     throw IoError(name, "line 1", "ASCII STL must start with 'solid'");
-  tr.RestOfLine();  // the solid's name
+  // The solid's name; respira's ("respira_unit_mm") states the unit.
+  if (const auto u = DeclaredUnit(tr.RestOfLine())) b.DeclareUnit(*u);
   std::vector<int64_t> corners;
   int64_t facet = 0;
   while (tr.Next(t)) {

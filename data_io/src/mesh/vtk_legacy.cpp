@@ -6,6 +6,7 @@
 // layouts are read: the classic one ("POLYGONS n size" then "k i0 .. ik-1"
 // per cell, files of version <= 4.2) and VTK 9's one (version 5.1:
 // "POLYGONS n_offsets n_conn" then OFFSETS and CONNECTIVITY arrays).
+// Unit: the title line (line 2) may declare it ("respira mesh, unit: mm").
 // Write: version 4.2 ASCII (readable by every VTK since 4), doubles printed
 // with shortest round-trip decimals.
 #include "mesh/mesh_parse_util.h"
@@ -175,6 +176,7 @@ Mesh ParseVtkLegacy(std::string_view bytes, const std::string& name, LengthUnit 
   if (!lines.Next(line) || Trim(line).substr(0, 5) != "# vtk")
     throw IoError(name, "line 1", "not a VTK legacy file (expected '# vtk DataFile Version ...')");
   if (!lines.Next(line)) throw IoError(name, "line 2", "file ends in the header (title line)");
+  const std::optional<LengthUnit> title_unit = DeclaredUnit(line);  // "respira mesh, unit: m"
   if (!lines.Next(line)) throw IoError(name, "line 3", "file ends in the header (expected ASCII or BINARY)");
   const std::string_view enc = Trim(line);
   bool binary;
@@ -190,6 +192,7 @@ Mesh ParseVtkLegacy(std::string_view bytes, const std::string& name, LengthUnit 
     throw IoError(name, p.Here(), "dataset type " + Quote(ds) + " is not supported (only POLYDATA)");
 
   MeshBuilder b(name, unit);
+  if (title_unit) b.DeclareUnit(*title_unit);
   bool have_points = false;
   while (p.NextKeyword(kw)) {
     if (EqualsNoCase(kw, "POINTS")) {

@@ -31,6 +31,17 @@ Mesh ReadMesh(const std::string& path, LengthUnit unit) {
     Mesh m;
     m.unit = unit;
     vtk_detail::FromPolyData(pd, path, m.V, m.F);
+    // The field-data string respira writes ("units"; "length_unit" before).
+    for (const char* key : {"units", "length_unit"}) {
+      auto* a = vtkStringArray::SafeDownCast(pd->GetFieldData()->GetAbstractArray(key));
+      if (!a || a->GetNumberOfValues() < 1) continue;
+      const auto u = LengthUnitFromString(a->GetValue(0));
+      if (!u) throw IoError(path, std::string("field data '") + key + "'",
+                            "unknown length unit '" + a->GetValue(0) + "' (expected m or mm)");
+      m.unit = *u;
+      m.unit_declared = true;
+      break;
+    }
     return m;
   }
   const std::string bytes = ReadFileToString(path);
@@ -46,12 +57,9 @@ void WriteMesh(const std::string& path, const Mesh& mesh) {
     return;
   }
   vtkSmartPointer<vtkPolyData> pd = vtk_detail::ToPolyData(mesh.V, mesh.F);
-  // The unit travels as field data, for people who open the file (ParaView's
-  // Information panel); ReadMesh still takes the unit from its caller.
-  auto unit = vtkSmartPointer<vtkStringArray>::New();
-  unit->SetName("length_unit");
-  unit->InsertNextValue(LengthUnitToString(mesh.unit));
-  pd->GetFieldData()->AddArray(unit);
+  // The unit travels as field data: shown in ParaView's Information panel,
+  // and read back by ReadMesh.
+  vtk_detail::AddUnitsField(pd, mesh.unit);
   vtk_detail::WriteVtp(path, pd, /*compress=*/true);
 }
 

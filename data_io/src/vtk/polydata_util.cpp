@@ -9,7 +9,9 @@
 #include <vtkCellArrayIterator.h>
 #include <vtkCommand.h>
 #include <vtkExecutive.h>
+#include <vtkFieldData.h>
 #include <vtkPoints.h>
+#include <vtkStringArray.h>
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLPolyDataWriter.h>
 
@@ -65,9 +67,10 @@ class ErrorCapture {
 
 }  // namespace
 
-vtkSmartPointer<vtkPolyData> ToPolyData(const Eigen::MatrixX3d& V, const Faces& F) {
+vtkSmartPointer<vtkPolyData> ToPolyData(const Eigen::MatrixX3d& V, const Faces& F, bool float32_points) {
   auto points = vtkSmartPointer<vtkPoints>::New();
-  points->SetDataTypeToDouble();
+  if (float32_points) points->SetDataTypeToFloat();
+  else points->SetDataTypeToDouble();
   points->SetNumberOfPoints(V.rows());
   for (Eigen::Index i = 0; i < V.rows(); ++i) points->SetPoint(i, V(i, 0), V(i, 1), V(i, 2));
   auto polys = vtkSmartPointer<vtkCellArray>::New();
@@ -81,6 +84,16 @@ vtkSmartPointer<vtkPolyData> ToPolyData(const Eigen::MatrixX3d& V, const Faces& 
   pd->SetPolys(polys);
   return pd;
 }
+
+void AddStringField(vtkPolyData* pd, const std::string& name, const std::vector<std::string>& values) {
+  auto a = vtkSmartPointer<vtkStringArray>::New();
+  a->SetName(name.c_str());
+  for (const std::string& v : values) a->InsertNextValue(v);
+  pd->GetFieldData()->RemoveArray(name.c_str());
+  pd->GetFieldData()->AddArray(a);
+}
+
+void AddUnitsField(vtkPolyData* pd, LengthUnit unit) { AddStringField(pd, "units", {LengthUnitToString(unit)}); }
 
 void FromPolyData(vtkPolyData* pd, const std::string& name, Eigen::MatrixX3d& V, Faces& F) {
   const vtkIdType np = pd->GetNumberOfPoints();

@@ -3,17 +3,27 @@
 // meshes <-> vtkPolyData, and .vtp reading / writing that turns VTK's error
 // events into IoError.
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 
+#include "respira/data_io/units.h"
+
 namespace respira::data_io::vtk_detail {
 
 using Faces = Eigen::Matrix<int, Eigen::Dynamic, 3>;
 
-// Points (double) and triangles. V and F are not checked here.
-vtkSmartPointer<vtkPolyData> ToPolyData(const Eigen::MatrixX3d& V, const Faces& F);
+// Points (float64, or float32 if `float32_points`) and triangles. V and F are
+// not checked here.
+vtkSmartPointer<vtkPolyData> ToPolyData(const Eigen::MatrixX3d& V, const Faces& F, bool float32_points = false);
+
+// A field-data array of strings named `name` (replacing one of that name).
+void AddStringField(vtkPolyData* pd, const std::string& name, const std::vector<std::string>& values);
+// The length unit of the points as the field-data string "units" ("m" or
+// "mm"), which ReadMesh reads back.
+void AddUnitsField(vtkPolyData* pd, LengthUnit unit);
 
 // Points and the triangles of its polygons (fan-triangulated) and triangle
 // strips (split, alternating orientation, degenerate stitches dropped);

@@ -22,11 +22,58 @@ std::vector<std::array<double, 3>> SortedRows(const Eigen::MatrixX3d& V) {
 TEST(MeshRoundTrip, ExactTextFormats) {
   for (const Mesh& in : {testing::Icosahedron(), testing::UnitCube(), testing::Tetrahedron()}) {
     for (MeshFormat f : {MeshFormat::kObj, MeshFormat::kOff, MeshFormat::kPlyAscii, MeshFormat::kVtkLegacy}) {
+      // The file states its unit (m), which wins over the caller's (mm).
       const Mesh out = ParseMesh(SerializeMesh(in, f), f, "rt", LengthUnit::kMillimetre);
       EXPECT_EQ(out.V, in.V) << MeshFormatName(f);  // bit-exact: shortest round-trip decimals
       EXPECT_EQ(out.F, in.F) << MeshFormatName(f);
-      EXPECT_EQ(out.unit, LengthUnit::kMillimetre);
+      EXPECT_EQ(out.unit, LengthUnit::kMetre) << MeshFormatName(f);
+      EXPECT_TRUE(out.unit_declared) << MeshFormatName(f);
     }
+  }
+}
+
+// Every format respira writes states the unit, and every reader takes it
+// back: a mesh in mm read by a caller that assumes m is still in mm, so its
+// volume in m^3 is right.
+TEST(MeshUnits, EveryFormatStatesAndReadsItsUnit) {
+  Mesh in = testing::Icosahedron();
+  in.V *= 50.0;
+  in.unit = LengthUnit::kMillimetre;
+  const double volume_m3 = testing::IcosahedronVolume() * 50.0 * 50.0 * 50.0 * 1e-9;
+  for (MeshFormat f : {MeshFormat::kObj, MeshFormat::kOff, MeshFormat::kStlAscii, MeshFormat::kStlBinary,
+                       MeshFormat::kPlyAscii, MeshFormat::kPlyBinary, MeshFormat::kVtkLegacy}) {
+    const Mesh out = ParseMesh(SerializeMesh(in, f), f, "u", LengthUnit::kMetre);
+    EXPECT_EQ(out.unit, LengthUnit::kMillimetre) << MeshFormatName(f);
+    EXPECT_TRUE(out.unit_declared) << MeshFormatName(f);
+    EXPECT_NEAR(CheckMesh(out).volume_m3, volume_m3, 1e-6 * volume_m3) << MeshFormatName(f);
+  }
+}
+
+// Files from other tools: a unit comment where the format has comments; none
+// means the caller's unit (unit_declared false).
+TEST(MeshUnits, ForeignCommentsAndNone) {
+  const std::string ply_body =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  struct Case {
+    std::string text;
+    MeshFormat format;
+    LengthUnit expect;
+    bool declared;
+  } cases[] = {
+      {"ply\nformat ascii 1.0\ncomment exported by a scanner, Units: millimeters\n" + ply_body,
+       MeshFormat::kPlyAscii, LengthUnit::kMillimetre, true},
+      {"ply\nformat ascii 1.0\ncomment units=mm\n" + ply_body, MeshFormat::kPlyAscii, LengthUnit::kMillimetre, true},
+      {"ply\nformat ascii 1.0\ncomment unit test mesh\n" + ply_body, MeshFormat::kPlyAscii, LengthUnit::kMetre, false},
+      {"ply\nformat ascii 1.0\ncomment community: mm\n" + ply_body, MeshFormat::kPlyAscii, LengthUnit::kMetre, false},
+      {"# unit mm\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", MeshFormat::kObj, LengthUnit::kMillimetre, true},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", MeshFormat::kObj, LengthUnit::kMetre, false},
+      {"OFF\n3 1 0\n# unit: mm\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", MeshFormat::kOff, LengthUnit::kMillimetre, true},
+  };
+  for (const Case& c : cases) {
+    const Mesh m = ParseMesh(c.text, c.format, "foreign", LengthUnit::kMetre);
+    EXPECT_EQ(m.unit, c.expect) << c.text.substr(0, 60);
+    EXPECT_EQ(m.unit_declared, c.declared) << c.text.substr(0, 60);
   }
 }
 

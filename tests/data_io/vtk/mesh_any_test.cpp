@@ -37,8 +37,9 @@ TEST_F(MeshFiles, RoundTripEveryExtension) {
   for (const char* ext : {"obj", "off", "stl", "ply", "vtk", "vtp", "STL"}) {
     const std::string p = Path(std::string("ico.") + ext);
     WriteMesh(p, in);
-    const Mesh out = ReadMesh(p, LengthUnit::kMillimetre);
-    EXPECT_EQ(out.unit, LengthUnit::kMillimetre);
+    const Mesh out = ReadMesh(p, LengthUnit::kMetre);  // the file's own unit wins
+    EXPECT_EQ(out.unit, LengthUnit::kMillimetre) << ext;
+    EXPECT_TRUE(out.unit_declared) << ext;
     EXPECT_EQ(out.F.rows(), 20) << ext;
     EXPECT_EQ(out.V.rows(), 12) << ext;
     const bool single = std::string(ext) == "stl" || std::string(ext) == "STL" || std::string(ext) == "ply";

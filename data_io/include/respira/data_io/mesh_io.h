@@ -3,8 +3,14 @@
 // PLY (ASCII and binary), VTK legacy (.vtk POLYDATA) and VTK XML PolyData
 // (.vtp, through VTK). The format is chosen from the file extension.
 //
-// Units: mesh files carry no unit, so the caller states it (`unit`); the
-// returned Mesh keeps it. Writers write V as stored, in mesh.unit.
+// Units: respira writes meshes in metres (its one convention; `--lps-mm`
+// exports are the stated exception) and states the unit in every file it
+// writes: PLY "comment ... unit: m", OBJ / OFF "# ... unit: m", STL in the
+// header / solid name ("respira_unit_m"), VTK legacy in the title line, VTP
+// as the field-data string "units". Readers take the unit a file declares
+// (also other tools' "unit: mm", "units = millimeters" comments; Mesh::
+// unit_declared is then true); for a file that declares none, the caller's
+// `unit`. Writers write V as stored, in mesh.unit, and state mesh.unit.
 // Non-triangle polygons are fan-triangulated on read.
 // Errors (missing file, bad syntax, index out of range, NaN, absurd counts)
 // throw IoError naming the file and line/field.
