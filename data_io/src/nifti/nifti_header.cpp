@@ -371,6 +371,13 @@ NiftiHeaderInfo ParseNiftiHeader(const uint8_t* bytes, size_t size, const std::s
   for (int i = 1; i <= 3; ++i)
     if (!std::isfinite(r.pixdim[i]))
       throw IoError(name, "pixdim[" + std::to_string(i) + "]", "is " + Num(r.pixdim[i]));
+  // A negative voxel size would mirror the qform's axis. nibabel takes the
+  // absolute value (with a warning), nifticlib falls back to 1: follow nibabel,
+  // so that respira and the tool users check it against agree.
+  if (r.pixdim[1] < 0 || r.pixdim[2] < 0 || r.pixdim[3] < 0)
+    h.warnings.push_back(name + ": pixdim[1..3] = " + Num(r.pixdim[1]) + ", " + Num(r.pixdim[2]) + ", " +
+                         Num(r.pixdim[3]) + ": a voxel size should be positive; the absolute values are used "
+                         "(as nibabel does)");
   for (int i = 0; i < 3; ++i) {
     double d = std::abs(r.pixdim[i + 1]);
     // Unused axes of 1D/2D images often carry pixdim 0: take one unit there.
@@ -415,7 +422,7 @@ NiftiHeaderInfo ParseNiftiHeader(const uint8_t* bytes, size_t size, const std::s
         2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b),   //
         2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - c * c - b * b;
     const double qfac = r.pixdim[0] < 0 ? -1.0 : 1.0;
-    const Eigen::Vector3d zoom(r.pixdim[1], r.pixdim[2], qfac * r.pixdim[3]);
+    const Eigen::Vector3d zoom(std::abs(r.pixdim[1]), std::abs(r.pixdim[2]), qfac * std::abs(r.pixdim[3]));
     T.topLeftCorner<3, 3>() = R * zoom.asDiagonal();
     for (int i = 0; i < 3; ++i) T(i, 3) = r.qoffset[i];
   } else {

@@ -336,7 +336,8 @@ void CheckDeflateBound(uint64_t compressed_bytes, const NiftiHeaderInfo& h, cons
 // the validated voxel count is reserved up front (address space only); pages
 // are touched, i.e. memory actually used, only as decoded data arrives, so a
 // short or forged stream costs what it delivers.
-void ReadVoxels(ByteSource& src, const NiftiHeaderInfo& h, const std::string& name, NiftiReadResult* out) {
+void ReadVoxels(ByteSource& src, const NiftiHeaderInfo& h, const std::string& name,
+                const std::function<void(uint64_t, uint64_t)>& progress, NiftiReadResult* out) {
   const uint64_t nvox = static_cast<uint64_t>(h.VoxelCount());
   const size_t bpv = static_cast<size_t>(h.bytes_per_voxel);
   const bool swap = (h.byte_order == NiftiByteOrder::kLittleEndian) != HostIsLittleEndian();
@@ -366,6 +367,7 @@ void ReadVoxels(ByteSource& src, const NiftiHeaderInfo& h, const std::string& na
     DecodeVoxels(buf.data(), want_vox, h, swap, decoded.data(), &out->scaled_sum, &out->nan_count);
     data.insert(data.end(), decoded.begin(), decoded.begin() + static_cast<std::ptrdiff_t>(want_vox));
     done_vox += want_vox;
+    if (progress) progress(done_vox * bpv, nvox * bpv);
   }
 }
 
@@ -467,7 +469,7 @@ NiftiReadResult ReadNiftiWithInfo(const std::string& path, const NiftiReadOption
   }
   const uint64_t offset = static_cast<uint64_t>(h.vox_offset);
   Skip(*stream, offset - consumed, loc.data_path, offset);
-  ReadVoxels(*stream, h, loc.data_path, &r);
+  ReadVoxels(*stream, h, loc.data_path, options.progress, &r);
   return r;
 }
 
@@ -503,7 +505,7 @@ NiftiReadResult ReadNiftiFromMemory(const uint8_t* bytes, size_t size, const std
   if (!options.read_data) return r;
   const uint64_t offset = static_cast<uint64_t>(h.vox_offset);
   Skip(*src, offset - got, name, offset);
-  ReadVoxels(*src, h, name, &r);
+  ReadVoxels(*src, h, name, options.progress, &r);
   return r;
 }
 

@@ -192,6 +192,54 @@ TEST(NiftiRead, QformUsedWhenSformCodeIsZero) {
       Eigen::Vector4d(0.002, 0.002, 0.002, 1).asDiagonal().toDenseMatrix(), 1e-15));
 }
 
+// issue 8 item 3: a negative pixdim in a qform-only file must not mirror the
+// axis. anatomical.nii with sform_code 0 and pixdim[1] = -2: nibabel 5.0.0
+// (nib.load(...).affine, computed once) warns "pixdim[1,2,3] should be
+// positive; setting to abs of pixdim values" and gives, in mm,
+//   [[-2, 0, 0, 32], [0, 2, 0, -40], [0, 0, 2, -16], [0, 0, 0, 1]]
+// (the clean file's qform).
+TEST(NiftiRead, NegativePixdimInQformOnlyFileIsTakenAbsoluteAsNibabel) {
+  std::vector<uint8_t> b = Bytes(kDir + "anatomical.nii");
+  PutBigEndianI16(&b, 254, 0);  // sform_code
+  b[80] ^= 0x80;  // pixdim[1] (big-endian float32 at 80): its sign bit, 2 -> -2
+  const rd::NiftiReadResult q = rd::ReadNiftiFromMemory(b.data(), b.size(), "negative-pixdim.nii");
+  ASSERT_EQ(q.volume.affine_source, rd::AffineSource::kQform);
+  EXPECT_EQ(q.header.pixdim[1], -2.0);
+  Eigen::Matrix4d nibabel_mm;
+  nibabel_mm << -2, 0, 0, 32, 0, 2, 0, -40, 0, 0, 2, -16, 0, 0, 0, 1;
+  Eigen::Matrix4d expected_m = nibabel_mm;
+  expected_m.topRows<3>() *= 1e-3;
+  EXPECT_TRUE(q.volume.T_ras_from_voxel.isApprox(expected_m, 1e-12)) << q.volume.T_ras_from_voxel;
+  bool warned = false;
+  for (const std::string& w : q.warnings) warned |= w.find("pixdim[1..3]") != std::string::npos &&
+                                                      w.find("absolute") != std::string::npos &&
+                                                      w.find("negative-pixdim.nii") != std::string::npos;
+  EXPECT_TRUE(warned) << ::testing::PrintToString(q.warnings);
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(q.volume.voxel_size_m[k], 0.002);
+}
+
+// issue 8 item 9: the progress callback sees the voxel bytes grow to the
+// header's total, once per MiB chunk and at the end; the data are unchanged.
+TEST(NiftiRead, ProgressCallbackCountsTheVoxelBytes) {
+  std::vector<std::pair<uint64_t, uint64_t>> calls;
+  rd::NiftiReadOptions o;
+  o.progress = [&](uint64_t done, uint64_t total) { calls.emplace_back(done, total); };
+  const rd::NiftiReadResult r = rd::ReadNiftiWithInfo(kDir + "example4d.nii.gz", o);
+  const uint64_t total = r.header.data_bytes;
+  ASSERT_GT(total, uint64_t(1) << 20);  // several chunks
+  ASSERT_EQ(calls.size(), (total + (uint64_t(1) << 20) - 1) >> 20);
+  for (size_t i = 0; i < calls.size(); ++i) {
+    EXPECT_EQ(calls[i].second, total);
+    EXPECT_EQ(calls[i].first, std::min<uint64_t>(total, (i + 1) << 20)) << i;
+  }
+  EXPECT_EQ(r.volume.data, rd::ReadNifti(kDir + "example4d.nii.gz").data);
+  // Header-only reads report nothing.
+  calls.clear();
+  o.read_data = false;
+  rd::ReadNiftiWithInfo(kDir + "example4d.nii.gz", o);
+  EXPECT_TRUE(calls.empty());
+}
+
 TEST(NiftiRead, MemoryReadOfGzipMatchesFileRead) {
   const std::vector<uint8_t> b = Bytes(kDir + "example4d.nii.gz");
   const rd::NiftiReadResult m = rd::ReadNiftiFromMemory(b.data(), b.size(), "example4d.nii.gz");

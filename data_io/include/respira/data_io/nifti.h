@@ -25,10 +25,12 @@
 //       R = [a²+b²-c²-d²  2(bc-ad)      2(bd+ac)   ]
 //           [2(bc+ad)     a²+c²-b²-d²   2(cd-ab)   ]
 //           [2(bd-ac)     2(cd+ab)      a²+d²-c²-b²],
-//       qfac = -1 if pixdim[0] < 0 else +1, dx,dy,dz = pixdim[1..3]
+//       qfac = -1 if pixdim[0] < 0 else +1, dx,dy,dz = |pixdim[1..3]|
+//       (a negative pixdim would mirror an axis: its absolute value is used,
+//       with a warning, as nibabel does; nifticlib would take 1)
 //       (b²+c²+d² may exceed 1 by float rounding, 3 float eps as in nibabel;
 //       then a = 0; more is an error).
-//   - else (kNone): T = diag(pixdim[1], pixdim[2], pixdim[3], 1): the voxel
+//   - else (kNone): T = diag(|pixdim[1]|, |pixdim[2]|, |pixdim[3]|, 1): the voxel
 //     (0,0,0) sits at the world origin, axes along +x,+y,+z (RAS). This is the
 //     ANALYZE-style fallback of the NIfTI standard and of nifticlib. NOTE:
 //     nibabel's fallback differs: it centres the volume, i.e. it puts the
@@ -46,6 +48,7 @@
 // voxels come through bit-exact (-0.0 and NaN payloads included). Only 3D and 4D images are supported (dim[5..7] must be 1); 1D and 2D
 // images are read with the missing dims as 1.
 #include <array>
+#include <functional>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -64,6 +67,11 @@ struct NiftiReadOptions {
   uint64_t max_bytes = 4ull << 30;
   // false: validate and return the header only (Volume::data stays empty).
   bool read_data = true;
+  // Called as the voxel data is read, with the bytes of voxel data read so
+  // far and the total (the header's voxel count x bytes per voxel): once per
+  // MiB and once at the end. For progress on a terminal (a large .nii.gz
+  // takes tens of seconds); empty: not called.
+  std::function<void(uint64_t done_bytes, uint64_t total_bytes)> progress;
 };
 
 enum class NiftiByteOrder { kLittleEndian, kBigEndian };
