@@ -84,6 +84,7 @@ int RunSimulate(const SimulateArgs& a) {
                  options.time_step_s, critical, 0.5 * critical);
 
   data_io::SimulationOutput output(out, monitor_every, scene.frame_every_n_steps);
+  output.SetFramePointsFloat32(scene.frame_points_float32);
   Progress progress(total, "steps", Progress::StderrIsTerminal());
   g_interrupted = 0;
   auto previous = std::signal(SIGINT, OnInterrupt);

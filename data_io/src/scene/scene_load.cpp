@@ -96,11 +96,16 @@ class SceneParser {
     if (auto c = root.Optional("contacts")) ParseContacts(*c);
     if (auto m = root.Optional("monitors")) ParseMonitors(*m);
     if (auto o = root.Optional("output")) {
-      o->Keys({"directory"});
+      o->Keys({"directory", "frame_point_precision"});
       if (auto d = o->Optional("directory")) {
         const std::string dir = d->String();
         if (dir.empty()) d->Fail("expected a non-empty directory");
         scene.output_directory = Resolve(dir).string();
+      }
+      if (auto p = o->Optional("frame_point_precision")) {
+        const std::string v = p->String();
+        if (v != "float64" && v != "float32") p->Fail("expected \"float64\" or \"float32\", got \"" + v + "\"");
+        scene.frame_points_float32 = v == "float32";
       }
     }
     try {

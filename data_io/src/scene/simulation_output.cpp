@@ -79,26 +79,38 @@ void SimulationOutput::WriteFrame(const sim::Simulator<double>& s) {
   if (s.steps() == last_frame_step_) return;
   const sim::Model<double>& m = s.model();
   const Eigen::Index n = m.num_elements();
-  Eigen::MatrixX3d V = m.x.transpose();
   Eigen::Index triangles = 0;
   for (const auto& r : m.regions) triangles += r.triangles.rows();
-  Eigen::Matrix<int, Eigen::Dynamic, 3> F(triangles, 3);
+  // Every region's triangles, with region_id per triangle, named by
+  // region_name / region_kind, so that a ParaView user can threshold one
+  // region (ribs, lungs) in or out.
+  PolyDataFrame frame;
+  frame.V_m = m.x.transpose();
+  frame.F.resize(triangles, 3);
+  CellArray region_id{"region_id", Eigen::VectorXi(triangles)};
+  FieldStrings names{"region_name", {}}, kinds{"region_kind", {}};
   Eigen::Index row = 0;
-  for (const auto& r : m.regions) {
-    F.middleRows(row, r.triangles.rows()) = r.triangles.cast<int>();
-    row += r.triangles.rows();
+  for (size_t r = 0; r < m.regions.size(); ++r) {
+    const Eigen::Index nt = m.regions[r].triangles.rows();
+    frame.F.middleRows(row, nt) = m.regions[r].triangles.cast<int>();
+    region_id.values.segment(row, nt).setConstant(static_cast<int>(r));
+    row += nt;
+    names.values.push_back(m.regions[r].name);
+    kinds.values.push_back(sim::RegionKindToString(m.regions[r].kind));
   }
-  std::vector<PointArray> data;
-  data.push_back({"velocity_m_per_s", m.v.transpose()});
-  data.push_back({"displacement_m", (m.x - m.x_rest).transpose()});
+  frame.cell_data = {region_id};
+  frame.field_strings = {names, kinds};
+  frame.point_data.push_back({"velocity_m_per_s", m.v.transpose()});
+  frame.point_data.push_back({"displacement_m", (m.x - m.x_rest).transpose()});
   Eigen::MatrixXd fixed(n, 1);
   for (Eigen::Index i = 0; i < n; ++i) fixed(i, 0) = m.fixed[static_cast<size_t>(i)] ? 1.0 : 0.0;
-  data.push_back({"fixed", fixed});
+  frame.point_data.push_back({"fixed", fixed});
   const int index = static_cast<int>(frames_.size());
   const std::string file = "frames/" + FrameName(index);
   VtpWriteOptions options;
+  options.float32_points = frame_float32_points_;
   options.time_s = s.time_s();
-  WritePolyDataFrame(directory_ + "/" + file, V, F, data, options);
+  WritePolyDataFrame(directory_ + "/" + file, frame, options);
   frames_.push_back({s.time_s(), file});
   // The .pvd is rewritten so that a run in progress can be opened; for long
   // runs with many frames, at most every few seconds (the rewrite is linear

@@ -4,10 +4,14 @@
 #include <cmath>
 #include <set>
 
+#include <vtkCellData.h>
 #include <vtkDataArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
+#include <vtkIntArray.h>
 #include <vtkPointData.h>
+#include <vtkStringArray.h>
+#include <vtkType.h>
 
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
@@ -79,16 +83,27 @@ bool Attribute(const std::string& tag, const std::string& key, std::string& valu
   return false;
 }
 
+bool IsIntegerType(int vtk_type) {
+  switch (vtk_type) {
+    case VTK_CHAR: case VTK_SIGNED_CHAR: case VTK_UNSIGNED_CHAR: case VTK_SHORT: case VTK_UNSIGNED_SHORT:
+    case VTK_INT: case VTK_UNSIGNED_INT: case VTK_LONG: case VTK_UNSIGNED_LONG: case VTK_LONG_LONG:
+    case VTK_UNSIGNED_LONG_LONG: case VTK_ID_TYPE:
+      return true;
+    default:
+      return false;
+  }
+}
+
 }  // namespace
 
-void WritePolyDataFrame(const std::string& path, const Eigen::MatrixX3d& V_m,
-                        const Eigen::Matrix<int, Eigen::Dynamic, 3>& F,
-                        const std::vector<PointArray>& point_data, const VtpWriteOptions& options) {
+void WritePolyDataFrame(const std::string& path, const PolyDataFrame& frame, const VtpWriteOptions& options) {
+  const Eigen::MatrixX3d& V_m = frame.V_m;
+  const auto& F = frame.F;
   if (V_m.rows() > 0 && !V_m.allFinite()) throw IoError(path, "V_m", "non-finite point coordinates");
   if (F.rows() > 0 && (F.minCoeff() < 0 || F.maxCoeff() >= V_m.rows()))
     throw IoError(path, "F", "vertex index out of range [0, " + std::to_string(V_m.rows()) + ")");
   std::set<std::string> names;
-  for (const PointArray& a : point_data) {
+  for (const PointArray& a : frame.point_data) {
     if (a.name.empty()) throw IoError(path, "point_data", "an array has no name");
     if (!names.insert(a.name).second) throw IoError(path, "point_data/" + a.name, "duplicate array name");
     if (a.components() != 1 && a.components() != 3)
@@ -99,8 +114,21 @@ void WritePolyDataFrame(const std::string& path, const Eigen::MatrixX3d& V_m,
                     "has " + std::to_string(a.values.rows()) + " rows, expected one per point (" +
                         std::to_string(V_m.rows()) + ")");
   }
-  vtkSmartPointer<vtkPolyData> pd = vtk_detail::ToPolyData(V_m, F);
-  for (const PointArray& a : point_data) {
+  names.clear();
+  for (const CellArray& a : frame.cell_data) {
+    if (a.name.empty()) throw IoError(path, "cell_data", "an array has no name");
+    if (!names.insert(a.name).second) throw IoError(path, "cell_data/" + a.name, "duplicate array name");
+    if (a.values.size() != F.rows())
+      throw IoError(path, "cell_data/" + a.name,
+                    "has " + std::to_string(a.values.size()) + " values, expected one per triangle (" +
+                        std::to_string(F.rows()) + ")");
+  }
+  names = {"TimeValue", "units"};
+  for (const FieldStrings& a : frame.field_strings)
+    if (a.name.empty() || !names.insert(a.name).second)
+      throw IoError(path, "field_data/" + a.name, a.name.empty() ? "an array has no name" : "duplicate or reserved array name");
+  vtkSmartPointer<vtkPolyData> pd = vtk_detail::ToPolyData(V_m, F, options.float32_points);
+  for (const PointArray& a : frame.point_data) {
     auto arr = vtkSmartPointer<vtkDoubleArray>::New();
     arr->SetName(a.name.c_str());
     arr->SetNumberOfComponents(a.components());
@@ -109,6 +137,15 @@ void WritePolyDataFrame(const std::string& path, const Eigen::MatrixX3d& V_m,
       for (int k = 0; k < a.components(); ++k) arr->SetTypedComponent(i, k, a.values(i, k));
     pd->GetPointData()->AddArray(arr);
   }
+  for (const CellArray& a : frame.cell_data) {
+    auto arr = vtkSmartPointer<vtkIntArray>::New();
+    arr->SetName(a.name.c_str());
+    arr->SetNumberOfTuples(a.values.size());
+    for (Eigen::Index i = 0; i < a.values.size(); ++i) arr->SetValue(i, a.values[i]);
+    pd->GetCellData()->AddArray(arr);
+  }
+  for (const FieldStrings& a : frame.field_strings) vtk_detail::AddStringField(pd, a.name, a.values);
+  vtk_detail::AddUnitsField(pd, options.length_unit);
   if (std::isfinite(options.time_s)) {
     auto t = vtkSmartPointer<vtkDoubleArray>::New();
     t->SetName("TimeValue");
@@ -116,6 +153,16 @@ void WritePolyDataFrame(const std::string& path, const Eigen::MatrixX3d& V_m,
     pd->GetFieldData()->AddArray(t);
   }
   vtk_detail::WriteVtp(path, pd, options.compress);
+}
+
+void WritePolyDataFrame(const std::string& path, const Eigen::MatrixX3d& V_m,
+                        const Eigen::Matrix<int, Eigen::Dynamic, 3>& F,
+                        const std::vector<PointArray>& point_data, const VtpWriteOptions& options) {
+  PolyDataFrame frame;
+  frame.V_m = V_m;
+  frame.F = F;
+  frame.point_data = point_data;
+  WritePolyDataFrame(path, frame, options);
 }
 
 PolyDataFrame ReadPolyDataFrame(const std::string& path) {
@@ -134,6 +181,29 @@ PolyDataFrame ReadPolyDataFrame(const std::string& path) {
     for (vtkIdType t = 0; t < arr->GetNumberOfTuples(); ++t)
       for (int k = 0; k < arr->GetNumberOfComponents(); ++k) a.values(t, k) = arr->GetComponent(t, k);
     fr.point_data.push_back(std::move(a));
+  }
+  // Cell arrays line up with the triangles only when every cell is one
+  // triangle (as respira writes them).
+  vtkCellData* cdata = pd->GetCellData();
+  for (int i = 0; i < cdata->GetNumberOfArrays(); ++i) {
+    vtkDataArray* arr = cdata->GetArray(i);
+    if (!arr || !IsIntegerType(arr->GetDataType()) || arr->GetNumberOfComponents() != 1) continue;
+    CellArray a;
+    a.name = arr->GetName() ? arr->GetName() : "";
+    if (arr->GetNumberOfTuples() != fr.F.rows())
+      throw IoError(path, "cell_data/" + a.name, "array length differs from the number of triangles");
+    a.values.resize(arr->GetNumberOfTuples());
+    for (vtkIdType t = 0; t < arr->GetNumberOfTuples(); ++t) a.values[t] = static_cast<int>(arr->GetComponent(t, 0));
+    fr.cell_data.push_back(std::move(a));
+  }
+  vtkFieldData* fdata = pd->GetFieldData();
+  for (int i = 0; i < fdata->GetNumberOfArrays(); ++i) {
+    auto* arr = vtkStringArray::SafeDownCast(fdata->GetAbstractArray(i));
+    if (!arr) continue;
+    FieldStrings f;
+    f.name = arr->GetName() ? arr->GetName() : "";
+    for (vtkIdType k = 0; k < arr->GetNumberOfValues(); ++k) f.values.push_back(arr->GetValue(k));
+    fr.field_strings.push_back(std::move(f));
   }
   if (vtkDataArray* t = pd->GetFieldData()->GetArray("TimeValue"))
     if (t->GetNumberOfTuples() > 0) fr.time_s = t->GetComponent(0, 0);

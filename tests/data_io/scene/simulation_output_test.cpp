@@ -6,9 +6,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "respira/data_io/atomic_file.h"
+#include "respira/data_io/error.h"
 #include "respira/data_io/scene.h"
 #include "scene_test_util.h"
 
@@ -75,6 +77,71 @@ BallRun RunBall(Scene& scene, const std::string& dir) {
   run.columns = s.MonitorColumns();
   run.steps = s.steps();
   return run;
+}
+
+// Frames for ParaView users: region_id per triangle with the region names and
+// kinds as field data (to threshold one region out), compressed, in metres;
+// float32 points on request (the scene's output.frame_point_precision).
+TEST(SimulationOutput, FramesCarryRegionIdsKindsAndUnits) {
+  Json j = Json::parse(R"({
+      "format": "respira-scene", "version": 1,
+      "simulation": {"time_step_s": 5e-4, "duration_s": 0.002, "frame_every_n_steps": 2},
+      "regions": [{"name": "ball", "mesh": null, "mass_kg": 0.1, "k_elasticity_N_per_m": 100, "closed": true},
+                  {"name": "bone", "kind": "rigid", "mesh": null, "mass_kg": 0.05, "rigid": {"motion": "fixed"}}],
+      "output": {"frame_point_precision": "float32"}
+    })");
+  j["regions"][0]["mesh"] = testing::InlineMesh(testing::Icosphere(2, 0.05, LengthUnit::kMetre));  // 320 triangles
+  Mesh bone = testing::Icosphere(1, 0.02, LengthUnit::kMetre);  // 80 triangles
+  bone.V.col(0).array() += 0.3;
+  j["regions"][1]["mesh"] = testing::InlineMesh(bone);
+  for (bool float32 : {false, true}) {
+    j["output"]["frame_point_precision"] = float32 ? "float32" : "float64";
+    Scene scene = ParseScene(j.dump(), "two.json", "");
+    ASSERT_EQ(scene.frame_points_float32, float32);
+    testing::ScratchDir dir(float32 ? "sim_output_f32" : "sim_output_f64");
+    SimulationOutput out(dir.path(), 0, scene.frame_every_n_steps);
+    out.SetFramePointsFloat32(scene.frame_points_float32);
+    sim::SimulationOptions o = scene.options;
+    o.monitor_every_n_steps = SimulationOutput::ObserverInterval(0, scene.frame_every_n_steps);
+    sim::Simulator<double> s(&scene.model, o);
+    const auto summary = s.Run([&](const sim::Simulator<double>& sim) {
+      out.Observe(sim);
+      return true;
+    });
+    out.Finish(s, summary, scene.source);
+    const std::string file = dir / "frames/frame_000000.vtp";
+    const PolyDataFrame fr = ReadPolyDataFrame(file);
+    ASSERT_EQ(fr.F.rows(), 400);
+    ASSERT_EQ(fr.cell_data.size(), 1u);
+    EXPECT_EQ(fr.cell_data[0].name, "region_id");
+    ASSERT_EQ(fr.cell_data[0].values.size(), 400);
+    EXPECT_EQ(fr.cell_data[0].values.head(320).minCoeff(), 0);
+    EXPECT_EQ(fr.cell_data[0].values.head(320).maxCoeff(), 0);
+    EXPECT_EQ(fr.cell_data[0].values.tail(80).minCoeff(), 1);
+    EXPECT_EQ(fr.cell_data[0].values.tail(80).maxCoeff(), 1);
+    std::map<std::string, std::vector<std::string>> fields;
+    for (const auto& f : fr.field_strings) fields[f.name] = f.values;
+    EXPECT_EQ(fields["region_name"], (std::vector<std::string>{"ball", "bone"}));
+    EXPECT_EQ(fields["region_kind"], (std::vector<std::string>{"elastic", "rigid"}));
+    EXPECT_EQ(fields["units"], (std::vector<std::string>{"m"}));
+    const std::string raw = ReadFileToString(file);
+    EXPECT_NE(raw.find("compressor=\"vtkZLibDataCompressor\""), std::string::npos);
+    // The points' DataArray is the first one after <Points>.
+    const size_t points = raw.find("<Points>");
+    ASSERT_NE(points, std::string::npos);
+    const std::string type = raw.substr(raw.find("type=\"", points) + 6, 7);
+    EXPECT_EQ(type, float32 ? "Float32" : "Float64");
+    // Frame 0 is the rest state: exact in float64, within float32 rounding.
+    const double tol = float32 ? 0.35 * 6e-8 : 0.0;
+    EXPECT_LE((fr.V_m.transpose() - scene.model.x_rest).cwiseAbs().maxCoeff(), tol);
+  }
+  j["output"]["frame_point_precision"] = "float16";
+  try {
+    ParseScene(j.dump(), "two.json", "");
+    ADD_FAILURE() << "float16 accepted";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("/output/frame_point_precision"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SimulationOutput, ObserverIntervalIsTheGcd) {

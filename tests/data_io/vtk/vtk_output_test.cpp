@@ -62,6 +62,35 @@ TEST_F(VtkOutput, FrameRoundTripIsExact) {
   EXPECT_EQ(ReadFileToString(Path("frames/z.vtp")).find("compressor=\"vtkZLibDataCompressor\"") == std::string::npos, false);
 }
 
+TEST_F(VtkOutput, CellArraysFieldStringsAndFloat32Points) {
+  const Mesh ico = testing::Icosahedron();
+  PolyDataFrame in;
+  in.V_m = ico.V * 0.1;
+  in.F = ico.F;
+  in.cell_data.push_back({"region_id", Eigen::VectorXi::LinSpaced(20, 0, 19)});
+  in.field_strings.push_back({"region_name", {"a", "b & <c>"}});
+  VtpWriteOptions opt;
+  opt.float32_points = true;
+  WritePolyDataFrame(Path("c.vtp"), in, opt);
+  const PolyDataFrame out = ReadPolyDataFrame(Path("c.vtp"));
+  EXPECT_EQ(out.V_m, in.V_m.cast<float>().cast<double>());  // float32 rounding, nothing else
+  EXPECT_NE(out.V_m, in.V_m);
+  ASSERT_EQ(out.cell_data.size(), 1u);
+  EXPECT_EQ(out.cell_data[0].values, in.cell_data[0].values);
+  ASSERT_EQ(out.field_strings.size(), 2u);  // and "units"
+  EXPECT_EQ(out.field_strings[0].name, "region_name");
+  EXPECT_EQ(out.field_strings[0].values, in.field_strings[0].values);
+  EXPECT_EQ(out.field_strings[1].name, "units");
+  EXPECT_EQ(out.field_strings[1].values, std::vector<std::string>{"m"});
+  EXPECT_NE(ReadFileToString(Path("c.vtp")).find("compressor=\"vtkZLibDataCompressor\""), std::string::npos);
+  // One value per triangle, a name, and no clash with the reserved names.
+  in.cell_data[0].values.resize(19);
+  ExpectIoError([&] { WritePolyDataFrame(Path("bad.vtp"), in); }, {"bad.vtp", "cell_data/region_id", "per triangle"});
+  in.cell_data.clear();
+  in.field_strings.push_back({"units", {"mm"}});
+  ExpectIoError([&] { WritePolyDataFrame(Path("bad.vtp"), in); }, {"bad.vtp", "field_data/units", "reserved"});
+}
+
 TEST_F(VtkOutput, FrameWithoutTimeOrArrays) {
   const Mesh cube = testing::UnitCube();
   WritePolyDataFrame(Path("c.vtp"), cube.V, cube.F, {});

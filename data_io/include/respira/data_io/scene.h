@@ -45,6 +45,8 @@ struct Scene {
   // "output.directory" resolved against the scene's directory; empty if the
   // scene does not name one (then the caller must choose).
   std::string output_directory;
+  // "output.frame_point_precision" == "float32": frame points as float32.
+  bool frame_points_float32 = false;
 };
 
 // Reads and parses a scene file; relative paths inside it are relative to the

@@ -6,7 +6,10 @@
 //                           values printed "%.17g" (round-trip exact)
 //   DIR/frames/frame_NNNNNN.vtp   the elements (points) and every region's
 //                           triangles, with point data velocity_m_per_s,
-//                           displacement_m (from rest) and fixed (0/1)
+//                           displacement_m (from rest) and fixed (0/1), cell
+//                           data region_id (the triangle's region) and field
+//                           data region_name / region_kind (entry = region_id)
+//                           and units ("m"); zlib-compressed
 //   DIR/simulation.pvd      the frames with their physical time (s), for ParaView
 //   DIR/summary.json        the run's summary (see WriteSummaryJson)
 //
@@ -64,6 +67,9 @@ class SimulationOutput {
   void Finish(const sim::Simulator<double>& simulator, const sim::SimulationSummary& summary,
               const std::string& scene);
 
+  // Frame points as float32 (half the positions' size; see VtpWriteOptions).
+  void SetFramePointsFloat32(bool on) { frame_float32_points_ = on; }
+
   const std::string& directory() const { return directory_; }
   std::string monitors_path() const { return directory_ + "/monitors.csv"; }
   std::string pvd_path() const { return directory_ + "/simulation.pvd"; }
@@ -85,6 +91,7 @@ class SimulationOutput {
   int64_t last_frame_step_ = -1;
   int64_t rows_ = 0;
   std::vector<PvdEntry> frames_;
+  bool frame_float32_points_ = false;
   std::chrono::steady_clock::time_point last_pvd_write_{};
 };
 
