@@ -8,8 +8,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <memory>
 #include <string>
 
 #include <unistd.h>
@@ -118,6 +121,24 @@ inline void Progress::Finish(int64_t done, const std::string& detail) {
     std::fprintf(out_, "%s\n", Line(done, detail, false).c_str());
   }
   std::fflush(out_);
+}
+
+// A progress callback for a long read reporting (bytes done, bytes in all),
+// such as data_io::NiftiReadOptions::progress: a bar in MiB on a terminal for
+// reads of at least min_bytes, nothing otherwise (logs and pipes stay clean).
+// The bar is finished when the read reports its last byte.
+inline std::function<void(uint64_t, uint64_t)> TerminalByteProgress(std::string label,
+                                                                    uint64_t min_bytes = uint64_t(32) << 20) {
+  if (!Progress::StderrIsTerminal()) return {};
+  auto bar = std::make_shared<std::unique_ptr<Progress>>();
+  return [bar, label = std::move(label), min_bytes](uint64_t done, uint64_t total) {
+    if (total < min_bytes) return;
+    constexpr double kMiB = 1024.0 * 1024.0;
+    const auto mib = [&](uint64_t b) { return static_cast<int64_t>(std::ceil(static_cast<double>(b) / kMiB)); };
+    if (!*bar) *bar = std::make_unique<Progress>(mib(total), "MiB " + label, /*interactive=*/true);
+    if (done >= total) (*bar)->Finish(mib(done));
+    else (*bar)->Update(mib(done));
+  };
 }
 
 }  // namespace respira::apps

@@ -7,30 +7,41 @@
 // Writes, for phase (frame) NN = 00, 01, ...:
 //   DIR/diaphragm_phaseNN.vtp   VTK XML PolyData
 //   DIR/diaphragm_phaseNN.ply   binary PLY
+//   DIR/diaphragm.pvd           the phases as a ParaView time series: time =
+//                               phase x the frame interval (pixdim[4]) where
+//                               the image gives one, else the phase index
 //   DIR/summary.json            per-phase area, apex, voxel size, frame, units
 // Every surface is in RAS world coordinates (NIfTI: +x right, +y anterior,
-// +z superior) and in METRES, both files alike (a mesh file carries no unit:
-// summary.json states it). Outward normals point up, from abdomen to lung.
+// +z superior) and in METRES, both files alike, each stating its unit (PLY
+// comment, VTP field data "units"); with --lps-mm in LPS millimetres instead
+// (x and y negated, x1000), what 3D Slicer assumes for untagged models.
+// summary.json's numbers stay RAS metres. Outward normals point up, from
+// abdomen to lung.
 // With --threshold the "abdomen" is value >= T and the "lung" value < T (air is
 // dark in CT and most MRI), and the dome is the floor of the dark region: see
 // respira/data_io/diaphragm.h. Every file is written atomically; nothing is
 // written if any phase has no dome (the error says which).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
 #include "commands/commands.h"
+#include "progress.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/diaphragm.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/nifti.h"
+#include "respira/data_io/vtk_output.h"
 
 namespace respira::apps {
 namespace {
@@ -41,6 +52,8 @@ struct ImportMriArgs {
   std::vector<int> lung;
   std::vector<int> abdomen;
   double threshold = std::nan("");
+  bool threshold_given = false;
+  bool lps_mm = false;
   double max_gap_mm = 10.0;
   double smooth_sigma_mm = 0.0;
   int smooth_iterations = 0;
@@ -56,6 +69,60 @@ std::string PhaseName(size_t t, const char* ext) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "diaphragm_phase%02zu.%s", t, ext);
   return buf;
+}
+
+// The distinct integer values of frame t (all frames if t < 0), at most
+// `limit` of them (a label map holds a few dozen; an intensity image many).
+constexpr size_t kMaxLabels = 1024;
+std::set<int> LabelsIn(const data_io::Volume& v, int64_t t, size_t limit = kMaxLabels) {
+  std::set<int> labels;
+  const size_t n = static_cast<size_t>(v.VoxelsPerFrame());
+  const size_t begin = t < 0 ? 0 : n * static_cast<size_t>(t), end = t < 0 ? v.data.size() : begin + n;
+  for (size_t i = begin; i < end && labels.size() < limit; ++i) {
+    const float x = v.data[i];
+    if (x == std::round(x) && std::abs(x) < 2e9f) labels.insert(static_cast<int>(x));
+  }
+  return labels;
+}
+
+std::string List(const std::set<int>& s) {
+  std::string out;
+  for (int x : s) out += (out.empty() ? "" : ", ") + std::to_string(x);
+  return out.empty() ? "none" : out;
+}
+
+// Labels asked for that `present` lacks.
+std::vector<int> Missing(const std::vector<int>& wanted, const std::set<int>& present) {
+  std::vector<int> missing;
+  for (int l : wanted)
+    if (!present.count(l)) missing.push_back(l);
+  return missing;
+}
+
+std::string List(const std::vector<int>& v) { return List(std::set<int>(v.begin(), v.end())); }
+
+// A warning if the dome's highest vertex lies on the image's first or last
+// slice along the voxel axis closest to superior (within one voxel of its
+// centre): the field of view then cuts the dome, and the apex height is a
+// lower bound of the real one. Empty otherwise.
+std::string CutByFieldOfView(const data_io::Volume& v, const data_io::DiaphragmPhase& ph) {
+  if (ph.triangles == 0) return "";
+  const Eigen::Matrix3d L = v.T_ras_from_voxel.topLeftCorner<3, 3>();
+  int axis = 0;
+  for (int j = 1; j < 3; ++j)
+    if (std::abs(L(2, j)) / L.col(j).norm() > std::abs(L(2, axis)) / L.col(axis).norm()) axis = j;
+  const Eigen::Vector4d p(ph.highest_vertex_ras_m.x(), ph.highest_vertex_ras_m.y(), ph.highest_vertex_ras_m.z(), 1.0);
+  const Eigen::Vector4d ijk = v.T_ras_from_voxel.inverse() * p;
+  const double n = static_cast<double>(v.dims[static_cast<size_t>(axis)]);
+  const bool first = ijk[axis] < 1.0, last = ijk[axis] > n - 2.0;
+  if (!first && !last) return "";
+  const char* names = "ijk";
+  std::ostringstream w;
+  w << "phase " << ph.frame << ": the dome's highest point (voxel " << names[axis] << " = " << ijk[axis]
+    << ") lies on the image's " << (first ? "first" : "last") << " slice along " << names[axis]
+    << " (the axis closest to superior): the dome is cut by the field of view, and its apex height ("
+    << ph.apex_height_m * 1e3 << " mm) is only a lower bound";
+  return w.str();
 }
 
 int RunImportMri(const ImportMriArgs& a) {
@@ -75,14 +142,39 @@ int RunImportMri(const ImportMriArgs& a) {
   if (!o.IsValid(&why)) throw IoError("import-mri", "options", why);
 
   std::vector<std::string> warnings;
-  const Volume volume = ReadNifti(a.image, {}, &warnings);
-  for (const auto& w : warnings) std::cerr << "respira: warning: " << w << "\n";
+  NiftiReadOptions read_options;
+  read_options.progress = apps::TerminalByteProgress("of " + a.image + " read");
+  const Volume volume = ReadNifti(a.image, read_options, &warnings);
+  const bool labels = std::isnan(o.threshold);
+  if (labels) {
+    // A label the image does not hold at all: say so, and which it holds
+    // (unless it holds so many values that it is no label map).
+    const std::set<int> present = LabelsIn(volume, -1);
+    for (const auto& [wanted, option] : {std::pair<const std::vector<int>*, const char*>{&o.lung_labels, "--label-lung"},
+                                         {&o.abdomen_labels, "--label-abdomen"}}) {
+      const std::vector<int> missing = Missing(*wanted, present);
+      if (!missing.empty() && present.size() < kMaxLabels)
+        throw IoError(a.image, option,
+                      "label(s) " + List(missing) + " do not occur in the image; the labels it holds are " +
+                          List(present));
+    }
+  }
   const std::vector<DiaphragmPhase> phases = ExtractDiaphragm(volume, o, a.image);
+  for (const auto& ph : phases)
+    if (const std::string w = CutByFieldOfView(volume, ph); !w.empty()) warnings.push_back(w);
+  for (const auto& w : warnings) std::cerr << "respira: warning: " << w << "\n";
   for (const auto& ph : phases)
     if (ph.triangles == 0) {
       std::ostringstream msg;
       msg << "no diaphragm dome found: ";
-      if (std::isnan(o.threshold))
+      const std::set<int> present = labels ? LabelsIn(volume, ph.frame) : std::set<int>();
+      const std::vector<int> lung_missing = Missing(o.lung_labels, present),
+                             abdomen_missing = Missing(o.abdomen_labels, present);
+      if (labels && present.size() < kMaxLabels && (!lung_missing.empty() || !abdomen_missing.empty()))
+        msg << "this frame holds no voxel of label(s) "
+            << List(lung_missing.empty() ? abdomen_missing : lung_missing) << " (labels in this frame: " << List(present)
+            << ")";
+      else if (labels)
         msg << "no lung label voxel lies within " << a.max_gap_mm << " mm above the abdominal label(s)";
       else
         msg << "no surface of value >= " << o.threshold << " has " << a.max_gap_mm
@@ -99,7 +191,9 @@ int RunImportMri(const ImportMriArgs& a) {
   summary["frame"] = "RAS";
   summary["frame_note"] =
       "NIfTI world coordinates: +x right, +y anterior, +z superior; apex_height_m is the z (S) coordinate";
-  summary["units"] = {{"length", "m"}, {"area", "m^2"}, {"surfaces", "m (both .vtp and .ply)"}};
+  summary["units"] = {{"length", "m"}, {"area", "m^2"},
+                      {"surfaces", a.lps_mm ? "mm, LPS (both .vtp and .ply; --lps-mm)" : "m, RAS (both .vtp and .ply)"}};
+  summary["surfaces"] = {{"frame", a.lps_mm ? "LPS" : "RAS"}, {"length_unit", a.lps_mm ? "mm" : "m"}};
   if (std::isnan(o.threshold)) {
     summary["mode"] = "labels";
     summary["lung_labels"] = o.lung_labels;
@@ -129,12 +223,18 @@ int RunImportMri(const ImportMriArgs& a) {
                         {"apex_fit_band_m", o.apex_fit_band_m}};
   summary["warnings"] = warnings;
   nlohmann::json list = nlohmann::json::array();
+  std::vector<PvdEntry> series;
   for (size_t t = 0; t < phases.size(); ++t) {
     const DiaphragmPhase& ph = phases[t];
     const std::string vtp = PhaseName(t, "vtp"), ply = PhaseName(t, "ply");
-    WriteMesh(a.out + "/" + vtp, ph.surface);
-    WriteMesh(a.out + "/" + ply, ph.surface);
+    const Mesh surface = a.lps_mm ? ph.surface.InLpsMillimetres() : ph.surface;
+    WriteMesh(a.out + "/" + vtp, surface);
+    WriteMesh(a.out + "/" + ply, surface);
+    const double time_s = volume.frame_interval_s > 0 ? static_cast<double>(t) * volume.frame_interval_s
+                                                      : static_cast<double>(t);
+    series.push_back({time_s, vtp});
     list.push_back({{"phase", ph.frame},
+                    {volume.frame_interval_s > 0 ? "time_s" : "time_phase_index", time_s},
                     {"vtp", vtp},
                     {"ply", ply},
                     {"vertices", ph.vertices},
@@ -149,7 +249,11 @@ int RunImportMri(const ImportMriArgs& a) {
               << ", " << ply << "\n";
   }
   summary["phases"] = list;
+  summary["pvd"] = "diaphragm.pvd";
+  summary["time_unit"] = volume.frame_interval_s > 0 ? "s (phase x frame interval)" : "phase index (no frame interval)";
+  WritePvd(a.out + "/diaphragm.pvd", series);
   WriteFileAtomically(a.out + "/summary.json", summary.dump(2) + "\n");
+  std::cout << "series: " << a.out << "/diaphragm.pvd (open it in ParaView)\n";
   std::cout << "summary: " << a.out << "/summary.json (RAS, metres)\n";
   return 0;
 }
@@ -171,6 +275,9 @@ void AddImportMriCommand(CLI::App& app, CommandRunner& run) {
   auto* threshold = cmd->add_option("--threshold", args->threshold,
                                     "intensity mode: abdomen = value >= T, lung = value < T");
   threshold->excludes(lung)->excludes(abdomen);
+  cmd->add_flag("--lps-mm", args->lps_mm,
+                "write the surfaces in LPS millimetres (3D Slicer's convention for untagged models) instead of RAS "
+                "metres");
   lung->needs(abdomen);
   abdomen->needs(lung);
   cmd->add_option("--out", args->out, "output directory (created)")->required();
@@ -188,8 +295,12 @@ void AddImportMriCommand(CLI::App& app, CommandRunner& run) {
   cmd->add_option("--min-up", args->min_up, "a dome triangle's normal must have S component > this")
       ->capture_default_str();
   cmd->add_flag("--largest-component", args->largest_component, "keep only the largest connected piece");
-  cmd->callback([&run, args] {
+  cmd->callback([&run, args, threshold] {
+    args->threshold_given = threshold->count() > 0;
     run = [args] {
+      if (args->threshold_given && !std::isfinite(args->threshold))
+        throw respira::data_io::IoError("import-mri", "--threshold",
+                                        "expected a finite number, got " + std::to_string(args->threshold));
       if (args->lung.empty() && std::isnan(args->threshold))
         throw respira::data_io::IoError("import-mri", "options",
                                         "give --label-lung and --label-abdomen, or --threshold");
