@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   respira::apps::AddInfoCommand(app, run);
   respira::apps::AddImportMriCommand(app, run);
   respira::apps::AddCalibrateCommand(app, run);
+  respira::apps::AddExportCommand(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -17,5 +17,6 @@ void AddPhantomCommand(CLI::App& app, CommandRunner& run);    // phantom/phantom
 void AddInfoCommand(CLI::App& app, CommandRunner& run);       // info.cpp
 void AddImportMriCommand(CLI::App& app, CommandRunner& run);  // import_mri.cpp
 void AddCalibrateCommand(CLI::App& app, CommandRunner& run);  // calibrate.cpp
+void AddExportCommand(CLI::App& app, CommandRunner& run);     // export.cpp
 
 }  // namespace respira::apps

@@ -168,6 +168,7 @@ int RunSimulate(const SimulateArgs& a) {
   data_io::RunDirectory run_dir(
       out, {a.force, CommandLine(a, out), std::string(kVersion) + " (git " + kGitCommit + ")"});
   data_io::SimulationOutput output(run_dir.staging(), monitor_every, scene.frame_every_n_steps);
+  output.SetFramePointsFloat32(scene.frame_points_float32);
   Progress progress(total, "steps", Progress::StderrIsTerminal());
   sim::SimulationSummary summary;
   summary = simulator.Run([&](const sim::Simulator<double>& s) {
