@@ -24,14 +24,10 @@ constexpr int kScheduleSteps = 3;
 constexpr double kJointSigma_m = 1e-4;
 constexpr double kAxisSigma_rad = 1e-3;
 // Priors that remove the gauge freedoms without biasing observed parts:
-// layer corrections (soft-tissue thickness changes), soft-graph drift, bone
-// poses relative to the similarity.
-constexpr double kLayerPriorSigma_m = 5e-3;
+// soft-graph drift, bone poses relative to the similarity (the layer
+// corrections' prior is RegistrationOptions::layer_correction_sigma_m).
 constexpr double kSoftPriorSigma_m = 0.1;
 constexpr double kPosePriorSigma_rad = 0.2, kPosePriorSigma_m = 0.05;
-// Outer loops stop when no element moved more than this (and the outliers
-// and the schedule are settled).
-constexpr double kOuterTolerance_m = 1e-5;
 // Smallest dead zone of the link-length term (links of near-zero rest length).
 constexpr double kLinkBand_m = 5e-3;
 // Huber loss threshold in units of the residual's sigma.
@@ -260,13 +256,22 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    // Markers.
+    // Markers: labelled ones point to point; unlabelled ones (auto placement)
+    // point to plane at their closest skin point, so that they do not drag the
+    // skin along itself.
     for (size_t i = 0; i < nm; ++i) {
       if (!valid[i] || s->outlier[i]) continue;
       PointExpr e = MarkerExpr(*d, i);
       e.c -= measured[i];
-      AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / sigma, new ceres::HuberLoss(kHuber),
-              s);
+      if (d->reestimate_markers) {
+        const auto& c = d->markers[i].corners;
+        Eigen::Vector3d n = (x.col(c[1]) - x.col(c[0])).cross(x.col(c[2]) - x.col(c[0]));
+        if (!(n.norm() > 0)) continue;
+        AddExpr(&problem, e, ExprCost::kPlane, n.normalized(), 0, 0, 1.0 / sigma, new ceres::HuberLoss(kHuber), s);
+      } else {
+        AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / sigma,
+                new ceres::HuberLoss(kHuber), s);
+      }
     }
     // Surfaces: point to plane at the closest point of the deformed region.
     for (const auto& sf : d->surfaces) {
@@ -336,7 +341,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}), nullptr,
                                  &s->nodes[3 * (G.first_node + i)], &s->nodes[3 * (G.first_node + j)]);
       }
-      const double prior = g == 0 ? kSoftPriorSigma_m : kLayerPriorSigma_m;
+      const double prior = g == 0 ? kSoftPriorSigma_m : options.layer_correction_sigma_m;
       for (Eigen::Index j = 0; j < G.nodes.cols(); ++j)
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior}),
                                  nullptr, &s->nodes[3 * (G.first_node + j)]);
@@ -362,7 +367,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       return rep;
     }
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
-    const double change = (x_new - x).colwise().norm().maxCoeff();
+    const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
     // Outliers, re-flagged from every valid marker.
     std::vector<double> dist;
@@ -380,7 +385,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       s->outlier[i] = o;
     }
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
-    if (schedule_done && !flags_changed && change < kOuterTolerance_m &&
+    if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {
       rep.termination_type = "converged";
       rep.message = "the model moved less than the tolerance in the last outer loop";

@@ -147,7 +147,7 @@ std::vector<Eigen::Matrix3d> AxisFlips() {
 }
 
 // Stage 1, unlabelled: candidates (identity; centroids + principal axes with
-// the flips), each refined by point-to-plane ICP with scale; the one with the
+// the flips near the identity), each refined by point-to-plane ICP with scale; the one with the
 // most inliers and then the lowest RMS wins.
 bool SimilarityUnlabelled(const std::vector<Eigen::Vector3d>& pts, const Eigen::Matrix3Xd& skin,
                           const Eigen::Matrix3Xd& skin_normals, const RegistrationOptions& o, Similarity* S,
@@ -173,11 +173,15 @@ bool SimilarityUnlabelled(const std::vector<Eigen::Vector3d>& pts, const Eigen::
   pca(src, &mu_d, &A_d);
   pca(skin, &mu_m, &A_m);
   std::vector<Similarity> starts(1);  // identity
+  // The trunk is nearly symmetric front to back, so a flip can fit partial
+  // (front) data as well as the truth: only the flips within 60 degrees of
+  // the identity are tried (the subject's axes roughly the model's RAS axes;
+  // the capture range is 30 degrees).
   for (const Eigen::Matrix3d& F : AxisFlips()) {
     Similarity c;
     c.R = A_m * F * A_d.transpose();
     c.t = mu_m - c.R * mu_d;
-    starts.push_back(c);
+    if (RotationAngle(c.R) <= M_PI / 3) starts.push_back(c);
   }
   bool found = false;
   IcpSummary best;
@@ -618,7 +622,7 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
     if (std::accumulate(use.begin(), use.end(), 0) < 3) {
       summary.warnings.push_back("frame " + std::to_string(f) + ": fewer than 3 usable markers, previous pose kept");
     } else {
-      const internal::PiecewiseReport pr = internal::RunPiecewise(&d, frame.measured_m, use, options, 2,
+      const internal::PiecewiseReport pr = internal::RunPiecewise(&d, frame.measured_m, use, options, 1,
                                                                   options.max_piecewise_iterations, &s);
       st.iterations += pr.iterations;
       if (pr.termination_type != "converged") {

@@ -27,6 +27,8 @@ bool RegistrationOptions::IsValid(std::string* error) const {
   if (!positive(graph_spacing_m)) return fail("graph_spacing_m must be > 0");
   if (!std::isfinite(smoothness_weight) || smoothness_weight < 0) return fail("smoothness_weight must be >= 0");
   if (!(max_surface_points >= 10)) return fail("max_surface_points must be >= 10");
+  if (!positive(layer_correction_sigma_m)) return fail("layer_correction_sigma_m must be > 0");
+  if (!positive(outer_tolerance_m)) return fail("outer_tolerance_m must be > 0");
   if (!positive(poor_fit_sigma)) return fail("poor_fit_sigma must be > 0");
   if (!positive(joint_gap_max_m)) return fail("joint_gap_max_m must be > 0");
   if (!positive(link_stretch_max)) return fail("link_stretch_max must be > 0");

@@ -147,6 +147,25 @@ inline std::vector<int> PickMarkerNodes(const sim::Model<double>& m, int count) 
   return nodes;
 }
 
+// n points uniform by area on the triangles T of positions x (3 by n).
+inline Eigen::Matrix3Xd SampleSurface(const Eigen::Matrix3Xd& x, const sim::Triangles& T, int n, std::mt19937* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> cum(T.rows());
+  double total = 0;
+  for (Eigen::Index f = 0; f < T.rows(); ++f) {
+    total += 0.5 * (x.col(T(f, 1)) - x.col(T(f, 0))).cross(x.col(T(f, 2)) - x.col(T(f, 0))).norm();
+    cum[f] = total;
+  }
+  Eigen::Matrix3Xd P(3, n);
+  for (int p = 0; p < n; ++p) {
+    const int f = static_cast<int>(std::lower_bound(cum.begin(), cum.end(), u(*rng) * total) - cum.begin());
+    double a = u(*rng), b = u(*rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    P.col(p) = (1 - a - b) * x.col(T(f, 0)) + a * x.col(T(f, 1)) + b * x.col(T(f, 2));
+  }
+  return P;
+}
+
 inline Subject MakeSubject(const sim::Model<double>& m, const SubjectOptions& o) {
   Subject s;
   s.similarity = TruthSimilarity(o.angle_deg, o.shift_m);
@@ -231,23 +250,10 @@ inline Subject MakeSubject(const sim::Model<double>& m, const SubjectOptions& o)
     s.outlier[order[k]] = 1;
   }
   // Diaphragm points: uniform by area on the truth dome, independent of its vertices.
-  const auto& T = m.regions[m.FindRegion("diaphragm")].triangles;
-  std::vector<double> cum(T.rows());
-  double total = 0;
-  for (Eigen::Index f = 0; f < T.rows(); ++f) {
-    total += 0.5 * (s.x.col(T(f, 1)) - s.x.col(T(f, 0))).cross(s.x.col(T(f, 2)) - s.x.col(T(f, 0))).norm();
-    cum[f] = total;
-  }
+  s.dome_exact = SampleSurface(s.x, m.regions[m.FindRegion("diaphragm")].triangles, o.dome_points, &rng).transpose();
   s.dome.resize(o.dome_points, 3);
-  s.dome_exact.resize(o.dome_points, 3);
-  for (int p = 0; p < o.dome_points; ++p) {
-    const int f = static_cast<int>(std::lower_bound(cum.begin(), cum.end(), u(rng) * total) - cum.begin());
-    double a = u(rng), b = u(rng);
-    if (a + b > 1) a = 1 - a, b = 1 - b;
-    const Eigen::Vector3d q = (1 - a - b) * s.x.col(T(f, 0)) + a * s.x.col(T(f, 1)) + b * s.x.col(T(f, 2));
-    s.dome_exact.row(p) = q.transpose();
-    s.dome.row(p) = (q + o.dome_sigma_m * Eigen::Vector3d(g(rng), g(rng), g(rng))).transpose();
-  }
+  for (int p = 0; p < o.dome_points; ++p)
+    s.dome.row(p) = s.dome_exact.row(p) + o.dome_sigma_m * Eigen::RowVector3d(g(rng), g(rng), g(rng));
   return s;
 }
 

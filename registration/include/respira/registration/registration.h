@@ -21,19 +21,33 @@
 //     estimation of transformation parameters between two point patterns")
 //     inside a trimmed loop (residuals above outlier_threshold_sigma * sigma
 //     (3D) rejected, re-estimated, until the inlier set repeats). Unlabelled
-//     points (auto placement): centroids and principal axes, the four
-//     right-handed axis flips tried, then robust point-to-plane ICP on a k-d
-//     tree of the skin. A scale outside [min_scale, max_scale] is refused
+//     points (auto placement): the identity and the centroids + principal
+//     axes with those of the four right-handed axis flips within 60 degrees
+//     of the identity (the trunk is nearly symmetric front to back, so the
+//     subject's axes must roughly be the model's), each refined by robust
+//     point-to-plane ICP with scale on a k-d tree of the skin; the most
+//     inliers, then the lowest RMS, win. Markers are then matched to the
+//     closest point of the (deformed) skin in every outer loop. A scale outside [min_scale, max_scale] is refused
 //     (termination "failure") with a message suggesting a unit mismatch.
 //  2. "surface_alignment": each surface target with align_rigidly_first is
 //     aligned rigidly (robust point-to-plane ICP) to the model after stage 1.
-//  3. "piecewise": every rigid region its own rigid transform, the elastic,
-//     muscular and layer regions a smooth deformation (an embedded
-//     deformation graph of translations), solved together by Ceres with a
-//     robust (Huber) loss; joints, shared elements and bones stay consistent
-//     (see RegistrationOptions for the bounds checked afterwards). Surface
-//     correspondences are re-estimated (closest point on the deformed surface)
-//     between solves.
+//  3. "piecewise": every rigid region its own rigid transform (bones stay
+//     rigid by construction), the elastic and muscular regions one smooth
+//     deformation (an embedded deformation graph of translations, nodes every
+//     graph_spacing_m, Sumner et al. 2007 weights, so shared elements stay
+//     shared), and each layer (skin, lungs) its binding to the regions it
+//     follows (so skin markers see the ribs under them) plus its own
+//     correction graph (soft-tissue thickness, held to zero with
+//     layer_correction_sigma_m); a refinement of the similarity's scale, since
+//     bones cannot absorb a scale error. Solved together by Ceres (sparse
+//     normal Cholesky) with a Huber loss on the data: markers (sigma
+//     marker_sigma_m), surface points point-to-plane at their closest point
+//     on the deformed region (surface_sigma_m, sim::SurfaceSearch), joints
+//     (anchors and hinge axes, 0.1 mm), rigid elements shared with soft
+//     regions, elastic links (a dead zone of link_stretch_max of the scaled
+//     rest length, at least 5 mm). Outer loops re-estimate the surface
+//     correspondences, re-flag the outliers and relax the graphs' stiffness
+//     (x100, x10, x1 of smoothness_weight).
 // Termination: a stage that hit its iteration limit -> "no_convergence"; an
 // inlier marker RMS (3D distance) above poor_fit_sigma * sigma, or a broken
 // consistency bound -> "poor_fit"; bad input or a refused scale -> "failure".
@@ -111,9 +125,16 @@ struct RegistrationOptions {
   // ---- piecewise: embedded deformation graph of the non-rigid regions
   double graph_spacing_m = 0.05;          // node spacing of the deformation graph
   double smoothness_weight = 1.0;         // final weight of the graph's smoothness term (relative)
-  int max_piecewise_iterations = 8;       // outer loops (correspondences re-estimated, stiffness relaxed)
+  int max_piecewise_iterations = 10;      // outer loops (correspondences re-estimated, stiffness relaxed)
   int max_solver_iterations = 50;         // Ceres iterations per outer loop
   double max_surface_points = 4000;       // surface points used per target in the fit (evenly subsampled)
+  // Layers (skin, lungs) follow their bindings plus a correction graph (the
+  // subject's soft-tissue thickness change), held to zero with this sigma.
+  double layer_correction_sigma_m = 3e-3;
+  // Outer loops stop when the elements moved by less than this (RMS) in the
+  // last one, with the outliers and the stiffness schedule settled and Ceres
+  // converged; else "no_convergence" after max_piecewise_iterations.
+  double outer_tolerance_m = 1e-4;
   // ---- bounds checked on the result ("poor_fit" when broken)
   double poor_fit_sigma = 3.0;            // inlier marker RMS (3D) <= this * marker_sigma_m
   double joint_gap_max_m = 1e-3;          // joint anchors apart by at most this
