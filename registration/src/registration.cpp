@@ -583,6 +583,11 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
   return RegisterInternal(problem, options, result, &d, &s);
 }
 
+// Tracking budget per frame (outer loops, Ceres iterations per loop): the
+// previous frame is a close start.
+constexpr int kTrackOuterLoops = 4;
+constexpr int kTrackSolverIterations = 15;
+
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame) {
   const auto t_start = Clock::now();
@@ -609,6 +614,8 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   const std::vector<Eigen::Matrix4d> alignment = ref.surface_alignment;
   // Frames after the reference: markers only (surfaces belong to the reference).
   d.surfaces.clear();
+  RegistrationOptions track_options = options;
+  track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
   double worst_rms = 0;
   for (size_t f = 0; f < frames.size(); ++f) {
     const MarkerFrame& frame = frames[f];
@@ -622,8 +629,11 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
     if (std::accumulate(use.begin(), use.end(), 0) < 3) {
       summary.warnings.push_back("frame " + std::to_string(f) + ": fewer than 3 usable markers, previous pose kept");
     } else {
-      const internal::PiecewiseReport pr = internal::RunPiecewise(&d, frame.measured_m, use, options, 1,
-                                                                  options.max_piecewise_iterations, &s);
+      // From the previous frame: one relaxation step of the stiffness
+      // schedule, then the final stiffness; at most kTrackOuterLoops loops.
+      const internal::PiecewiseReport pr =
+          internal::RunPiecewise(&d, frame.measured_m, use, track_options, 1,
+                                 std::min(kTrackOuterLoops, options.max_piecewise_iterations), &s);
       st.iterations += pr.iterations;
       if (pr.termination_type != "converged") {
         st.termination_type = Worse(st.termination_type, pr.termination_type);
