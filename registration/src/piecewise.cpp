@@ -350,6 +350,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost), nullptr,
                                &s->poses[6 * b]);
 
+    if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.max_num_iterations = options.max_solver_iterations;

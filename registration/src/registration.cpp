@@ -614,6 +614,7 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   const std::vector<Eigen::Matrix4d> alignment = ref.surface_alignment;
   // Frames after the reference: markers only (surfaces belong to the reference).
   d.surfaces.clear();
+  d.fit_scale = false;  // bones keep their size: breathing is not a change of scale
   RegistrationOptions track_options = options;
   track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
   double worst_rms = 0;

@@ -204,8 +204,10 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // Tracking: registers each frame of `frames` (same correspondences as
 // problem.markers; problem.reference is the reference frame, registered
 // first with Register) starting from the previous frame's result: the
-// similarity is kept, the rigid poses and the elastic deformation are
-// re-fitted. per_frame gets one result per frame.
+// similarity and its scale are kept, the rigid poses and the elastic
+// deformation are re-fitted from the markers (surfaces belong to the
+// reference frame), at most 4 outer loops of 15 Ceres iterations per frame.
+// per_frame gets one result per frame.
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame);
 
