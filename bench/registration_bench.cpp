@@ -42,7 +42,8 @@ const respira::data_io::Scene& DefaultTrunk() {
 
 Eigen::Matrix3Xd SampleSkin(const respira::sim::Model<double>& m, int n, uint32_t seed) {
   std::mt19937 rng(seed);
-  return respira::registration::testing::SampleSurface(m.x, m.regions[m.FindRegion("skin")].triangles, n, &rng);
+  return respira::registration::testing::SampleSurface(m.x, m.regions[m.FindRegion("skin")].triangles, n,
+                                                       &rng);
 }
 
 struct RigidData {
@@ -56,7 +57,8 @@ const RigidData& Rigid() {
     const auto& m = DefaultTrunk().model;
     r.source = SampleSkin(m, 17000, 1);
     Eigen::Matrix3Xd t = SampleSkin(m, 17000, 2);
-    r.truth.R = Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d(0.2, 0.9, 0.4).normalized()).toRotationMatrix();
+    r.truth.R =
+        Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d(0.2, 0.9, 0.4).normalized()).toRotationMatrix();
     r.truth.t = 0.02 * Eigen::Vector3d(0.6, 0.0, 0.8);
     std::mt19937 rng(3);
     std::normal_distribution<double> g(0, 1e-3);
@@ -70,7 +72,8 @@ const RigidData& Rigid() {
 
 void Report(benchmark::State& state, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   const RigidData& d = Rigid();
-  state.counters["rot_err_deg"] = respira::registration::RotationAngle(R.transpose() * d.truth.R) * 180 / M_PI;
+  state.counters["rot_err_deg"] =
+      respira::registration::RotationAngle(R.transpose() * d.truth.R) * 180 / M_PI;
   // Translation error at the source centroid (independent of the origin).
   const Eigen::Vector3d c = d.source.rowwise().mean();
   state.counters["trans_err_mm"] = 1e3 * ((R * c + t) - d.truth.Apply(c)).norm();
@@ -81,7 +84,8 @@ void BM_RigidStage_Respira(benchmark::State& state) {
   Similarity T;
   for (auto _ : state) {
     respira::registration::PointIndex index(d.target);
-    const Eigen::Matrix3Xd normals = respira::registration::EstimateNormals(index, 10, d.target.rowwise().mean());
+    const Eigen::Matrix3Xd normals =
+        respira::registration::EstimateNormals(index, 10, d.target.rowwise().mean());
     T = Similarity();
     respira::registration::IcpOptions o;
     o.max_distance_m = 0.05;
@@ -193,7 +197,8 @@ void BM_TrackFrames(benchmark::State& state) {
   double track_s = 0;
   for (auto _ : state) {
     std::vector<respira::registration::RegistrationResult> out;
-    const auto sum = respira::registration::Track(p, frames, respira::registration::RegistrationOptions(), &out);
+    const auto sum =
+        respira::registration::Track(p, frames, respira::registration::RegistrationOptions(), &out);
     track_s = sum.stages.back().time_s;
   }
   state.counters["frames_per_s"] = frames.size() / track_s;

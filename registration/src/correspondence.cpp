@@ -1,11 +1,10 @@
 // k-d tree (nanoflann), normal estimation and rejection (correspondence.h).
 #include "respira/registration/correspondence.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Eigenvalues>
 #include <nanoflann.hpp>
 
 namespace respira::registration {
@@ -15,7 +14,9 @@ namespace {
 struct Cloud {
   Eigen::Matrix3Xd P;
   size_t kdtree_get_point_count() const { return static_cast<size_t>(P.cols()); }
-  double kdtree_get_pt(size_t i, size_t d) const { return P(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
+  double kdtree_get_pt(size_t i, size_t d) const {
+    return P(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i));
+  }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const {
     return false;
@@ -53,7 +54,8 @@ void PointIndex::Knn(const Eigen::Vector3d& q, int k, std::vector<int>* indices,
   indices->assign(k, -1);
   distance2_m2->assign(k, 0.0);
   if (k == 0) return;
-  const size_t n = impl_->tree->knnSearch(q.data(), static_cast<size_t>(k), indices->data(), distance2_m2->data());
+  const size_t n =
+      impl_->tree->knnSearch(q.data(), static_cast<size_t>(k), indices->data(), distance2_m2->data());
   indices->resize(n);
   distance2_m2->resize(n);
 }

@@ -8,7 +8,8 @@
 namespace respira::registration {
 
 IcpSummary AlignPointToPlane(const Eigen::Matrix3Xd& source, const PointIndex& target,
-                             const Eigen::Matrix3Xd& target_normals, const IcpOptions& options, Similarity* T) {
+                             const Eigen::Matrix3Xd& target_normals, const IcpOptions& options,
+                             Similarity* T) {
   IcpSummary s;
   const Eigen::Index n = source.cols();
   if (n < 6 || target.points().cols() < 6) {
@@ -58,7 +59,8 @@ IcpSummary AlignPointToPlane(const Eigen::Matrix3Xd& source, const PointIndex& t
       return s;
     }
     *T = step.Compose(*T);
-    const double dt = (step.t + (step.scale * step.R - Eigen::Matrix3d::Identity()) * (src * w / w.sum())).norm();
+    const double dt =
+        (step.t + (step.scale * step.R - Eigen::Matrix3d::Identity()) * (src * w / w.sum())).norm();
     if (RotationAngle(step.R) < options.rotation_tolerance_rad && dt < options.translation_tolerance_m &&
         std::abs(step.scale - 1.0) * extent < options.translation_tolerance_m) {
       s.termination_type = "converged";

@@ -1,12 +1,12 @@
 // The piecewise stage: one Ceres problem per outer loop (piecewise.h).
 #include "piecewise.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include "respira/registration/correspondence.h"
 #include "respira/sim/contact.h"
@@ -206,13 +206,14 @@ PointExpr MarkerExpr(const PiecewiseData& d, size_t i) {
 
 Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
   Eigen::Matrix3Xd x(3, d.ex.element.size());
-  for (size_t e = 0; e < d.ex.element.size(); ++e) x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
+  for (size_t e = 0; e < d.ex.element.size(); ++e)
+    x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
   return x;
 }
 
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
-                             const std::vector<uint8_t>& valid, const RegistrationOptions& options, int first_step,
-                             int max_outer, PiecewiseState* s) {
+                             const std::vector<uint8_t>& valid, const RegistrationOptions& options,
+                             int first_step, int max_outer, PiecewiseState* s) {
   const sim::Model<double>& model = *d->model;
   const ModelExpressions& ex = d->ex;
   PiecewiseReport rep;
@@ -245,8 +246,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       const auto& tri = model.regions[d->marker_region].triangles;
       for (size_t i = 0; i < nm; ++i) {
         if (!valid[i]) continue;
-        const sim::ClosestFeature f = ss.Closest(measured[i] - (i < d->marker_offset.size() ? d->marker_offset[i]
-                                                                                            : Eigen::Vector3d::Zero()));
+        const sim::ClosestFeature f = ss.Closest(
+            measured[i] - (i < d->marker_offset.size() ? d->marker_offset[i] : Eigen::Vector3d::Zero()));
         if (f.triangle < 0) continue;
         for (int k = 0; k < 3; ++k) d->markers[i].corners[k] = tri(f.triangle, k);
         d->markers[i].barycentric = f.barycentric;
@@ -267,7 +268,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         const auto& c = d->markers[i].corners;
         Eigen::Vector3d n = (x.col(c[1]) - x.col(c[0])).cross(x.col(c[2]) - x.col(c[0]));
         if (!(n.norm() > 0)) continue;
-        AddExpr(&problem, e, ExprCost::kPlane, n.normalized(), 0, 0, 1.0 / sigma, new ceres::HuberLoss(kHuber), s);
+        AddExpr(&problem, e, ExprCost::kPlane, n.normalized(), 0, 0, 1.0 / sigma,
+                new ceres::HuberLoss(kHuber), s);
       } else {
         AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / sigma,
                 new ceres::HuberLoss(kHuber), s);
@@ -287,7 +289,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       for (Eigen::Index p = 0; p < sf.points.cols(); ++p) {
         const sim::ClosestFeature& f = feat[p];
         if (f.triangle < 0 || !(dist[p] <= trim)) continue;
-        const Eigen::Vector3d a = x.col(tri(f.triangle, 0)), b = x.col(tri(f.triangle, 1)), c = x.col(tri(f.triangle, 2));
+        const Eigen::Vector3d a = x.col(tri(f.triangle, 0)), b = x.col(tri(f.triangle, 1)),
+                              c = x.col(tri(f.triangle, 2));
         Eigen::Vector3d n = (b - a).cross(c - a);
         if (!(n.norm() > 0)) continue;
         n.normalize();
@@ -295,7 +298,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         for (int k = 0; k < 3; ++k)
           if (f.barycentric(k) != 0) AddScaled(ex.element[tri(f.triangle, k)], f.barycentric(k), &e);
         e.c -= sf.points.col(p);
-        AddExpr(&problem, e, ExprCost::kPlane, n, 0, 0, 1.0 / options.surface_sigma_m, new ceres::HuberLoss(kHuber), s);
+        AddExpr(&problem, e, ExprCost::kPlane, n, 0, 0, 1.0 / options.surface_sigma_m,
+                new ceres::HuberLoss(kHuber), s);
       }
     }
     // Joints (ball: anchors together; hinge: also the axes aligned).
@@ -307,11 +311,12 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         const Eigen::Vector3d a = AxisSim(model, ex, j.body_a, j.axis_a_body);
         const Eigen::Vector3d b = AxisSim(model, ex, j.body_b, j.axis_b_body);
         if (j.body_b >= 0) {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisCost, 3, 6, 6>(new AxisCost{a, b}), nullptr,
-                                   &s->poses[6 * j.body_a], &s->poses[6 * j.body_b]);
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisCost, 3, 6, 6>(new AxisCost{a, b}),
+                                   nullptr, &s->poses[6 * j.body_a], &s->poses[6 * j.body_b]);
         } else {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisWorldCost, 3, 6>(new AxisWorldCost{a, b}),
-                                   nullptr, &s->poses[6 * j.body_a]);
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<AxisWorldCost, 3, 6>(new AxisWorldCost{a, b}), nullptr,
+              &s->poses[6 * j.body_a]);
         }
       }
     }
@@ -319,7 +324,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     for (const auto& [e, soft] : ex.shared_soft) {
       PointExpr diff = soft;
       AddScaled(ex.element[e], -1.0, &diff);
-      AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr, s);
+      AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr,
+              s);
     }
     // Elastic links: a length change beyond link_stretch_max of the scaled
     // rest length (at least kLinkBand_m) costs; inside, links are free.
@@ -338,8 +344,9 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       for (const auto& [i, j] : G.edges) {
         const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();
         const double inv = stiff / (0.1 * std::max(len, 1e-3));
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}), nullptr,
-                                 &s->nodes[3 * (G.first_node + i)], &s->nodes[3 * (G.first_node + j)]);
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}),
+                                 nullptr, &s->nodes[3 * (G.first_node + i)],
+                                 &s->nodes[3 * (G.first_node + j)]);
       }
       const double prior = g == 0 ? kSoftPriorSigma_m : options.layer_correction_sigma_m;
       for (Eigen::Index j = 0; j < G.nodes.cols(); ++j)
@@ -347,8 +354,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
                                  nullptr, &s->nodes[3 * (G.first_node + j)]);
     }
     for (size_t b = 0; b < model.rigid_bodies.size(); ++b)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost), nullptr,
-                               &s->poses[6 * b]);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost),
+                               nullptr, &s->poses[6 * b]);
 
     if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);
     ceres::Solver::Options so;

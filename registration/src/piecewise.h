@@ -15,23 +15,23 @@ namespace respira::registration::internal {
 struct PiecewiseData {
   const sim::Model<double>* model = nullptr;
   ModelExpressions ex;
-  std::vector<MarkerCorrespondence> markers;  // re-estimated when reestimate_markers
+  std::vector<MarkerCorrespondence> markers;   // re-estimated when reestimate_markers
   std::vector<Eigen::Vector3d> marker_offset;  // marker radius along the rest normal (similarity frame)
   bool reestimate_markers = false;
   bool fit_scale = true;   // false (tracking): the subject's scale is that of the reference frame
   int marker_region = -1;  // for re-estimation
   struct Surface {
-    int target = -1;         // index in problem.surfaces
+    int target = -1;  // index in problem.surfaces
     int region = -1;
-    Eigen::Matrix3Xd points; // subject frame (aligned), subsampled
+    Eigen::Matrix3Xd points;  // subject frame (aligned), subsampled
   };
   std::vector<Surface> surfaces;
 };
 
 struct PiecewiseState {
-  double ds = 0;              // scale refinement: the subject scale is similarity.scale * (1 + ds)
-  std::vector<double> poses;  // 6 per rigid body: angle-axis (rad), translation (m), about the body centre
-  std::vector<double> nodes;  // 3 per graph node (m)
+  double ds = 0;                 // scale refinement: the subject scale is similarity.scale * (1 + ds)
+  std::vector<double> poses;     // 6 per rigid body: angle-axis (rad), translation (m), about the body centre
+  std::vector<double> nodes;     // 3 per graph node (m)
   std::vector<uint8_t> outlier;  // per marker
 };
 
@@ -50,7 +50,7 @@ struct PiecewiseReport {
 // Runs outer loops from `first_step` of the stiffness schedule (0: stiffest;
 // tracking starts at the last step) for at most max_outer loops.
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
-                             const std::vector<uint8_t>& valid, const RegistrationOptions& options, int first_step,
-                             int max_outer, PiecewiseState* s);
+                             const std::vector<uint8_t>& valid, const RegistrationOptions& options,
+                             int first_step, int max_outer, PiecewiseState* s);
 
 }  // namespace respira::registration::internal

@@ -14,7 +14,8 @@ void AddScaled(const PointExpr& e, double w, PointExpr* out) {
   out->c += w * e.c;
   out->cs += w * e.cs;
   for (const RigidTerm& r : e.rigid) {
-    auto it = std::find_if(out->rigid.begin(), out->rigid.end(), [&](const RigidTerm& o) { return o.body == r.body; });
+    auto it = std::find_if(out->rigid.begin(), out->rigid.end(),
+                           [&](const RigidTerm& o) { return o.body == r.body; });
     if (it == out->rigid.end()) {
       out->rigid.push_back({r.body, w * r.W, w * r.m});
     } else {
@@ -23,7 +24,8 @@ void AddScaled(const PointExpr& e, double w, PointExpr* out) {
     }
   }
   for (const NodeTerm& n : e.nodes) {
-    auto it = std::find_if(out->nodes.begin(), out->nodes.end(), [&](const NodeTerm& o) { return o.node == n.node; });
+    auto it = std::find_if(out->nodes.begin(), out->nodes.end(),
+                           [&](const NodeTerm& o) { return o.node == n.node; });
     if (it == out->nodes.end()) {
       out->nodes.push_back({n.node, w * n.w});
     } else {
@@ -76,7 +78,8 @@ void GraphWeights(const Graph& g, const Eigen::Vector3d& p, std::vector<NodeTerm
   const int k = static_cast<int>(std::min<Eigen::Index>(K + 1, n));
   std::vector<std::pair<double, int>> best;
   best.reserve(n);
-  for (Eigen::Index j = 0; j < n; ++j) best.emplace_back((g.nodes.col(j) - p).squaredNorm(), static_cast<int>(j));
+  for (Eigen::Index j = 0; j < n; ++j)
+    best.emplace_back((g.nodes.col(j) - p).squaredNorm(), static_cast<int>(j));
   std::partial_sort(best.begin(), best.begin() + k, best.end());
   const double dmax = std::sqrt(best[k - 1].first) * (k <= K ? 1.5 : 1.0) + 1e-12;
   double sum = 0;
@@ -186,7 +189,8 @@ ModelExpressions BuildExpressions(const sim::Model<double>& model, const Similar
   }
   ex.is_layer_graph_node.assign(ex.num_nodes, 0);
   for (size_t g = 1; g < ex.graphs.size(); ++g)
-    for (Eigen::Index j = 0; j < ex.graphs[g].nodes.cols(); ++j) ex.is_layer_graph_node[ex.graphs[g].first_node + j] = 1;
+    for (Eigen::Index j = 0; j < ex.graphs[g].nodes.cols(); ++j)
+      ex.is_layer_graph_node[ex.graphs[g].first_node + j] = 1;
   return ex;
 }
 
@@ -197,7 +201,8 @@ Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<double
     const double* q = &poses[6 * r.body];
     const Eigen::Vector3d w(q[0], q[1], q[2]);
     const double a = w.norm();
-    const Eigen::Matrix3d R = a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d R =
+        a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
     P += (1 + ds) * (R * r.m) + r.W * Eigen::Vector3d(q[3], q[4], q[5]);
   }
   for (const NodeTerm& n : e.nodes) P += n.w * Eigen::Vector3d(&nodes[3 * n.node]);

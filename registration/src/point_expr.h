@@ -18,9 +18,8 @@
 // carried by its own kind: a bone corner rotates the offset with the bone)
 // plus its layer's own correction graph. Differences of expressions (joints,
 // shared elements, links) are expressions too, since P is affine in its terms.
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "respira/registration/transform_estimation.h"
 #include "respira/sim/model.h"
@@ -29,8 +28,8 @@ namespace respira::registration::internal {
 
 struct RigidTerm {
   int body = -1;
-  double W = 0;                                   // sum of weights
-  Eigen::Vector3d m = Eigen::Vector3d::Zero();    // sum of w (r - c_b)
+  double W = 0;                                 // sum of weights
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();  // sum of w (r - c_b)
 };
 struct NodeTerm {
   int node = -1;
@@ -60,13 +59,13 @@ void GraphWeights(const Graph& g, const Eigen::Vector3d& p, std::vector<NodeTerm
 
 struct ModelExpressions {
   Similarity similarity;
-  Eigen::Matrix3Xd x_sim;               // similarity-transformed rest positions
+  Eigen::Matrix3Xd x_sim;                        // similarity-transformed rest positions
   Eigen::Vector3d c0 = Eigen::Vector3d::Zero();  // their centroid: the centre of the scale refinement
-  std::vector<Eigen::Vector3d> centre;  // per rigid body, similarity frame
-  std::vector<int> body_of_element;     // -1: not rigid
-  std::vector<PointExpr> element;       // per element
-  std::vector<Graph> graphs;            // [0]: the soft graph; then one per layer
-  std::vector<int> layer_graph;         // per model.layers: its graph index (-1: none)
+  std::vector<Eigen::Vector3d> centre;           // per rigid body, similarity frame
+  std::vector<int> body_of_element;              // -1: not rigid
+  std::vector<PointExpr> element;                // per element
+  std::vector<Graph> graphs;                     // [0]: the soft graph; then one per layer
+  std::vector<int> layer_graph;                  // per model.layers: its graph index (-1: none)
   int num_nodes = 0;
   // Elements both rigid and in an elastic/muscular region: the soft
   // expression that must agree with the rigid one.

@@ -1,13 +1,12 @@
 // Register and Track: the stages in order (registration.h).
 #include "respira/registration/registration.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
-
-#include <Eigen/Eigenvalues>
 
 #include "piecewise.h"
 #include "point_expr.h"
@@ -63,10 +62,12 @@ std::string CheckProblem(const RegistrationProblem& p) {
   for (size_t i = 0; i < p.markers.size(); ++i) {
     const MarkerCorrespondence& c = p.markers[i];
     const std::string who = "marker " + std::to_string(i) + " (" + c.label + ")";
-    if (c.region < 0 || c.region >= nr) return who + ": region index " + std::to_string(c.region) + " out of range";
+    if (c.region < 0 || c.region >= nr)
+      return who + ": region index " + std::to_string(c.region) + " out of range";
     for (sim::Index e : c.corners)
       if (e < 0 || e >= ne) return who + ": element index " + std::to_string(e) + " out of range";
-    if (!c.barycentric.allFinite() || std::abs(c.barycentric.sum() - 1.0) > 1e-6 || c.barycentric.minCoeff() < -1e-9)
+    if (!c.barycentric.allFinite() || std::abs(c.barycentric.sum() - 1.0) > 1e-6 ||
+        c.barycentric.minCoeff() < -1e-9)
       return who + ": barycentric coordinates must be >= 0 and sum to 1";
   }
   if (!p.markers.empty()) {
@@ -83,7 +84,8 @@ std::string CheckProblem(const RegistrationProblem& p) {
     if (m.regions[t.region].triangles.rows() == 0) return who + ": model region has no triangles";
     if (t.V.rows() < 6) return who + ": fewer than 6 points";
     if (!t.V.allFinite()) return who + ": non-finite coordinates";
-    if (t.F.size() > 0 && (t.F.minCoeff() < 0 || t.F.maxCoeff() >= t.V.rows())) return who + ": face index out of range";
+    if (t.F.size() > 0 && (t.F.minCoeff() < 0 || t.F.maxCoeff() >= t.V.rows()))
+      return who + ": face index out of range";
   }
   return "";
 }
@@ -99,8 +101,9 @@ std::vector<uint8_t> UsableMarkers(const MarkerFrame& f, size_t n) {
 // Stage 1, labelled: trimmed Umeyama. Rejects 3D residuals above
 // max(outlier_threshold_sigma * sigma, 3 * robust scale) and re-estimates
 // until the inlier set repeats.
-bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3Xd& meas, const std::vector<uint8_t>& use,
-                        const RegistrationOptions& o, Similarity* S, StageReport* st) {
+bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3Xd& meas,
+                        const std::vector<uint8_t>& use, const RegistrationOptions& o, Similarity* S,
+                        StageReport* st) {
   const Eigen::Index n = model_pts.cols();
   Eigen::VectorXd w(n);
   for (Eigen::Index i = 0; i < n; ++i) w(i) = use[i] ? 1.0 : 0.0;
@@ -192,8 +195,9 @@ bool SimilarityUnlabelled(const std::vector<Eigen::Vector3d>& pts, const Eigen::
     const IcpSummary s = AlignPointToPlane(src, index, skin_normals, io, &T);
     total += s.iterations;
     if (s.termination_type == "failure") continue;
-    const bool better = !found || s.inliers > best.inliers + static_cast<int>(0.02 * src.cols()) ||
-                        (s.inliers >= best.inliers - static_cast<int>(0.02 * src.cols()) && s.rms_m < best.rms_m);
+    const bool better =
+        !found || s.inliers > best.inliers + static_cast<int>(0.02 * src.cols()) ||
+        (s.inliers >= best.inliers - static_cast<int>(0.02 * src.cols()) && s.rms_m < best.rms_m);
     if (better) {
       found = true;
       best = s;
@@ -221,7 +225,8 @@ namespace {
 
 void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const internal::PiecewiseState& s,
                 const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& use,
-                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r, StageReport* st) {
+                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r,
+                StageReport* st) {
   const sim::Model<double>& m = *p.model;
   const Similarity& S = d.ex.similarity;
   // The similarity refined by the piecewise stage's scale about c0.
@@ -257,7 +262,8 @@ void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const 
   std::vector<std::vector<double>> per_region(m.regions.size());
   for (size_t i = 0; i < nm; ++i) {
     if (!use[i]) continue;
-    const Eigen::Vector3d res = measured[i] - internal::Evaluate(internal::MarkerExpr(d, i), s.ds, s.poses, s.nodes);
+    const Eigen::Vector3d res =
+        measured[i] - internal::Evaluate(internal::MarkerExpr(d, i), s.ds, s.poses, s.nodes);
     r->marker_residual_m[i] = res;
     r->marker_outlier[i] = i < s.outlier.size() ? s.outlier[i] : 0;
     if (!r->marker_outlier[i]) {
@@ -268,7 +274,8 @@ void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const 
   st->markers = ComputeResidualStats(inl);
   st->per_region.clear();
   for (size_t g = 0; g < m.regions.size(); ++g)
-    if (!per_region[g].empty()) st->per_region.emplace_back(m.regions[g].name, ComputeResidualStats(per_region[g]));
+    if (!per_region[g].empty())
+      st->per_region.emplace_back(m.regions[g].name, ComputeResidualStats(per_region[g]));
   // Surfaces: measured -> model distances, Hausdorff both ways.
   r->surface_alignment = surface_alignment;
   r->surface_distance.assign(p.surfaces.size(), {});
@@ -338,11 +345,13 @@ void CheckBounds(const sim::Model<double>& m, const RegistrationResult& r, const
       const Eigen::Vector3d rest = B.centre_m + B.orientation * a;
       return r.rigid_pose[body].topLeftCorner<3, 3>() * rest + r.rigid_pose[body].topRightCorner<3, 1>();
     };
-    worst_gap = std::max(worst_gap, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
+    worst_gap =
+        std::max(worst_gap, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
   }
   if (worst_gap > o.joint_gap_max_m) {
     st->termination_type = Worse(st->termination_type, "poor_fit");
-    st->message += Fmt("; a joint is open by %.2f mm (bound %.2f mm)", 1e3 * worst_gap, 1e3 * o.joint_gap_max_m);
+    st->message +=
+        Fmt("; a joint is open by %.2f mm (bound %.2f mm)", 1e3 * worst_gap, 1e3 * o.joint_gap_max_m);
   }
   int stretched = 0;
   double worst = 0;
@@ -355,8 +364,9 @@ void CheckBounds(const sim::Model<double>& m, const RegistrationResult& r, const
     if (strain > o.link_stretch_max) ++stretched;
   }
   if (stretched > 0)
-    warnings->push_back(std::to_string(stretched) + " elastic links beyond " +
-                        Fmt("%.0f%% of their scaled rest length (worst %.0f%%)", 100 * o.link_stretch_max, 100 * worst));
+    warnings->push_back(
+        std::to_string(stretched) + " elastic links beyond " +
+        Fmt("%.0f%% of their scaled rest length (worst %.0f%%)", 100 * o.link_stretch_max, 100 * worst));
 }
 
 }  // namespace
@@ -402,7 +412,8 @@ RegistrationSummary RegisterInternal(const RegistrationProblem& problem, const R
     if (options.marker_radius_m == 0) return;
     std::vector<Eigen::Matrix3Xd> normals(m.regions.size());
     for (size_t i = 0; i < mk.size(); ++i) {
-      if (normals[mk[i].region].cols() == 0) normals[mk[i].region] = RegionVertexNormals(m, mk[i].region, m.x);
+      if (normals[mk[i].region].cols() == 0)
+        normals[mk[i].region] = RegionVertexNormals(m, mk[i].region, m.x);
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) n += mk[i].barycentric(k) * normals[mk[i].region].col(mk[i].corners[k]);
       if (n.norm() > 0) offset_rest[i] = options.marker_radius_m * n.normalized();
@@ -468,9 +479,10 @@ RegistrationSummary RegisterInternal(const RegistrationProblem& problem, const R
   st1.time_s = Seconds(t0);
   if (ok && (S.scale < options.min_scale || S.scale > options.max_scale)) {
     st1.termination_type = "failure";
-    st1.message = Fmt("fitted scale %.4g outside [%.3g, %.3g]: are the data in another unit than the model "
-                      "(millimetres read as metres, or the reverse)?",
-                      S.scale, options.min_scale, options.max_scale);
+    st1.message =
+        Fmt("fitted scale %.4g outside [%.3g, %.3g]: are the data in another unit than the model "
+            "(millimetres read as metres, or the reverse)?",
+            S.scale, options.min_scale, options.max_scale);
     ok = false;
   }
   internal::PiecewiseData& d = *d_out;
@@ -525,13 +537,16 @@ RegistrationSummary RegisterInternal(const RegistrationProblem& problem, const R
       Similarity T;
       const IcpSummary is = AlignPointToPlane(Eigen::Matrix3Xd(t.V.transpose()), index, N, io, &T);
       st2.iterations += is.iterations;
-      st2.termination_type = st2.termination_type == "skipped" ? is.termination_type
-                                                                : Worse(st2.termination_type, is.termination_type);
-      st2.message += t.name + ": " + is.termination_type + (is.message.empty() ? "" : " (" + is.message + ")") + "; ";
+      st2.termination_type = st2.termination_type == "skipped"
+                                 ? is.termination_type
+                                 : Worse(st2.termination_type, is.termination_type);
+      st2.message +=
+          t.name + ": " + is.termination_type + (is.message.empty() ? "" : " (" + is.message + ")") + "; ";
       if (is.termination_type != "failure") alignment[k] = T.ToMatrix();
     }
     st2.time_s = Seconds(t0);
-    if (st2.termination_type != "skipped") summary.termination_type = Worse(summary.termination_type, st2.termination_type);
+    if (st2.termination_type != "skipped")
+      summary.termination_type = Worse(summary.termination_type, st2.termination_type);
     summary.stages.push_back(st2);
   }
   for (size_t k = 0; k < problem.surfaces.size(); ++k) {
@@ -540,10 +555,12 @@ RegistrationSummary RegisterInternal(const RegistrationProblem& problem, const R
     sf.target = static_cast<int>(k);
     sf.region = t.region;
     const Eigen::Index n = t.V.rows();
-    const Eigen::Index stride = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::ceil(n / options.max_surface_points)));
+    const Eigen::Index stride =
+        std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::ceil(n / options.max_surface_points)));
     sf.points.resize(3, (n + stride - 1) / stride);
     for (Eigen::Index v = 0, j = 0; v < n; v += stride, ++j)
-      sf.points.col(j) = alignment[k].topLeftCorner<3, 3>() * t.V.row(v).transpose() + alignment[k].topRightCorner<3, 1>();
+      sf.points.col(j) =
+          alignment[k].topLeftCorner<3, 3>() * t.V.row(v).transpose() + alignment[k].topRightCorner<3, 1>();
     d.surfaces.push_back(std::move(sf));
   }
 
@@ -628,7 +645,8 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
     }
     const std::vector<uint8_t> use = UsableMarkers(frame, problem.markers.size());
     if (std::accumulate(use.begin(), use.end(), 0) < 3) {
-      summary.warnings.push_back("frame " + std::to_string(f) + ": fewer than 3 usable markers, previous pose kept");
+      summary.warnings.push_back("frame " + std::to_string(f) +
+                                 ": fewer than 3 usable markers, previous pose kept");
     } else {
       // From the previous frame: one relaxation step of the stiffness
       // schedule, then the final stiffness; at most kTrackOuterLoops loops.
@@ -645,14 +663,17 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
     FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr);
     if (fr.markers.count > 0 && fr.markers.rms_m > options.poor_fit_sigma * options.marker_sigma_m) {
       st.termination_type = Worse(st.termination_type, "poor_fit");
-      st.message = Fmt("frame %.0f: inlier marker RMS %.2f mm", static_cast<double>(f), 1e3 * fr.markers.rms_m);
+      st.message =
+          Fmt("frame %.0f: inlier marker RMS %.2f mm", static_cast<double>(f), 1e3 * fr.markers.rms_m);
     }
     worst_rms = std::max(worst_rms, fr.markers.rms_m);
     st.markers = fr.markers;
     per_frame->push_back(std::move(r));
   }
   st.time_s = Seconds(t0);
-  if (st.message.empty()) st.message = Fmt("%.0f frames, worst inlier marker RMS %.2f mm", static_cast<double>(frames.size()), 1e3 * worst_rms);
+  if (st.message.empty())
+    st.message = Fmt("%.0f frames, worst inlier marker RMS %.2f mm", static_cast<double>(frames.size()),
+                     1e3 * worst_rms);
   summary.termination_type = Worse(summary.termination_type, st.termination_type);
   summary.stages.push_back(st);
   summary.message = "tracking: " + st.message;

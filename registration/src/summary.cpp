@@ -21,11 +21,13 @@ bool RegistrationOptions::IsValid(std::string* error) const {
     return fail("need 0 < min_scale <= max_scale");
   if (max_icp_iterations < 1 || max_trim_iterations < 1) return fail("iteration limits must be >= 1");
   if (max_piecewise_iterations < 1 || max_solver_iterations < 1) return fail("iteration limits must be >= 1");
-  if (!positive(rotation_tolerance_rad) || !positive(translation_tolerance_m)) return fail("tolerances must be > 0");
+  if (!positive(rotation_tolerance_rad) || !positive(translation_tolerance_m))
+    return fail("tolerances must be > 0");
   if (!positive(outlier_threshold_sigma)) return fail("outlier_threshold_sigma must be > 0");
   if (!positive(icp_max_distance_m)) return fail("icp_max_distance_m must be > 0");
   if (!positive(graph_spacing_m)) return fail("graph_spacing_m must be > 0");
-  if (!std::isfinite(smoothness_weight) || smoothness_weight < 0) return fail("smoothness_weight must be >= 0");
+  if (!std::isfinite(smoothness_weight) || smoothness_weight < 0)
+    return fail("smoothness_weight must be >= 0");
   if (!(max_surface_points >= 10)) return fail("max_surface_points must be >= 10");
   if (!positive(layer_correction_sigma_m)) return fail("layer_correction_sigma_m must be > 0");
   if (!positive(outer_tolerance_m)) return fail("outer_tolerance_m must be > 0");

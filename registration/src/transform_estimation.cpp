@@ -1,10 +1,9 @@
 // Umeyama's closed form and the point-to-plane step (transform_estimation.h).
 #include "respira/registration/transform_estimation.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 namespace respira::registration {
 
@@ -89,7 +88,8 @@ Similarity PointToPlaneStep(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd&
   if (!x.allFinite() || x.size() != dim) return out;
   const Eigen::Vector3d omega = x.head<3>();
   const double angle = omega.norm();
-  out.R = angle > 0 ? Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  out.R =
+      angle > 0 ? Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
   out.scale = with_scale ? 1.0 + x(6) : 1.0;
   // About the centroid: x' = s R (x - c) + c + t.
   out.t = c + x.segment<3>(3) - out.scale * out.R * c;

@@ -1,13 +1,14 @@
 // Umeyama and the point-to-plane step against known transforms (transform_estimation.cpp),
 // and point-to-plane ICP on a sampled surface (icp.cpp).
-#include <cmath>
-#include <random>
+#include "respira/registration/transform_estimation.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+
 #include "respira/registration/correspondence.h"
 #include "respira/registration/icp.h"
-#include "respira/registration/transform_estimation.h"
 
 namespace respira::registration {
 namespace {
@@ -75,7 +76,8 @@ TEST(PointToPlaneIcp, RecoversARigidMotionOnIndependentSamples) {
   // source = truth^-1 (fresh samples), so aligning source to target must give truth.
   const Eigen::Matrix3Xd fresh = sample(2000);
   Eigen::Matrix3Xd source(3, fresh.cols());
-  for (Eigen::Index i = 0; i < fresh.cols(); ++i) source.col(i) = truth.R.transpose() * (fresh.col(i) - truth.t);
+  for (Eigen::Index i = 0; i < fresh.cols(); ++i)
+    source.col(i) = truth.R.transpose() * (fresh.col(i) - truth.t);
   PointIndex index(target);
   const Eigen::Matrix3Xd normals = EstimateNormals(index, 10, Eigen::Vector3d::Zero());
   Similarity T;

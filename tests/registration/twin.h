@@ -2,15 +2,15 @@
 // Twin experiments for the registration (issue 9, section 5): a subject made
 // from the generic trunk with a known similarity and a known deformation,
 // sampled as skin markers and a diaphragm point set. Test code, not data.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/scene.h"
@@ -35,14 +35,14 @@ inline const data_io::Scene& GenericTrunk() {
 }
 
 struct Subject {
-  Similarity similarity;            // generic -> subject (the global part of the truth)
-  Eigen::Matrix3Xd x;               // truth positions of every element
+  Similarity similarity;              // generic -> subject (the global part of the truth)
+  Eigen::Matrix3Xd x;                 // truth positions of every element
   std::vector<Eigen::Matrix4d> pose;  // truth generic rest -> subject per rigid body
   std::vector<MarkerCorrespondence> markers;
   MarkerFrame frame;
-  std::vector<uint8_t> outlier;     // the gross outliers planted
-  Eigen::MatrixX3d dome;            // diaphragm points (noisy), subject frame
-  Eigen::MatrixX3d dome_exact;      // the same points without noise
+  std::vector<uint8_t> outlier;  // the gross outliers planted
+  Eigen::MatrixX3d dome;         // diaphragm points (noisy), subject frame
+  Eigen::MatrixX3d dome_exact;   // the same points without noise
 };
 
 // A smooth warp: sum_k a_k exp(-|x - c_k|^2 / (2 L^2)), centres spread over
@@ -76,15 +76,16 @@ inline Warp MakeWarp(const Eigen::Matrix3Xd& x, uint32_t seed) {
 inline Similarity TruthSimilarity(double angle_deg, double shift_m) {
   Similarity S;
   S.scale = 1.04;
-  S.R = Eigen::AngleAxisd(angle_deg * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  S.R = Eigen::AngleAxisd(angle_deg * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())
+            .toRotationMatrix();
   S.t = shift_m * Eigen::Vector3d(0.6, -0.3, 0.74).normalized();
   return S;
 }
 
 struct SubjectOptions {
-  bool warp = true;              // the smooth warp (else: rib rotations about their hinges)
-  double rib_rotation_deg = 0;   // noise-free variant: |angle| of each rib about its joint
-  double sigma_m = 1e-3;         // marker noise per axis
+  bool warp = true;             // the smooth warp (else: rib rotations about their hinges)
+  double rib_rotation_deg = 0;  // noise-free variant: |angle| of each rib about its joint
+  double sigma_m = 1e-3;        // marker noise per axis
   double missing = 0.10, outliers = 0.05;
   int markers = 80;
   int dome_points = 3000;
@@ -148,7 +149,8 @@ inline std::vector<int> PickMarkerNodes(const sim::Model<double>& m, int count) 
 }
 
 // n points uniform by area on the triangles T of positions x (3 by n).
-inline Eigen::Matrix3Xd SampleSurface(const Eigen::Matrix3Xd& x, const sim::Triangles& T, int n, std::mt19937* rng) {
+inline Eigen::Matrix3Xd SampleSurface(const Eigen::Matrix3Xd& x, const sim::Triangles& T, int n,
+                                      std::mt19937* rng) {
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<double> cum(T.rows());
   double total = 0;
@@ -250,7 +252,8 @@ inline Subject MakeSubject(const sim::Model<double>& m, const SubjectOptions& o)
     s.outlier[order[k]] = 1;
   }
   // Diaphragm points: uniform by area on the truth dome, independent of its vertices.
-  s.dome_exact = SampleSurface(s.x, m.regions[m.FindRegion("diaphragm")].triangles, o.dome_points, &rng).transpose();
+  s.dome_exact =
+      SampleSurface(s.x, m.regions[m.FindRegion("diaphragm")].triangles, o.dome_points, &rng).transpose();
   s.dome.resize(o.dome_points, 3);
   for (int p = 0; p < o.dome_points; ++p)
     s.dome.row(p) = s.dome_exact.row(p) + o.dome_sigma_m * Eigen::RowVector3d(g(rng), g(rng), g(rng));
@@ -275,8 +278,8 @@ inline RegistrationProblem MakeProblem(const sim::Model<double>& m, const Subjec
 
 // Errors of positions x against the truth, vertex by vertex.
 struct Errors {
-  double skin_near_rms_m = 0;    // skin vertices without a marker, within 40 mm of one
-  double skin_rms_m = 0;         // every skin vertex
+  double skin_near_rms_m = 0;              // skin vertices without a marker, within 40 mm of one
+  double skin_rms_m = 0;                   // every skin vertex
   double rib_mean_m = 0, rib_worst_m = 0;  // mean vertex error per rib: averaged, worst
   double dome_mean_m = 0, dome_p95_m = 0;  // truth dome points to the diaphragm surface of x
   double joint_max_m = 0;
@@ -326,10 +329,11 @@ inline Errors Measure(const sim::Model<double>& m, const Subject& s, const Eigen
 }
 
 inline void Print(const char* what, const Errors& E) {
-  std::printf("%-12s skin(near markers) %.2f mm rms, skin(all) %.2f mm rms, ribs %.2f mm mean / %.2f mm worst, "
-              "dome %.2f mm mean / %.2f mm p95\n",
-              what, 1e3 * E.skin_near_rms_m, 1e3 * E.skin_rms_m, 1e3 * E.rib_mean_m, 1e3 * E.rib_worst_m,
-              1e3 * E.dome_mean_m, 1e3 * E.dome_p95_m);
+  std::printf(
+      "%-12s skin(near markers) %.2f mm rms, skin(all) %.2f mm rms, ribs %.2f mm mean / %.2f mm worst, "
+      "dome %.2f mm mean / %.2f mm p95\n",
+      what, 1e3 * E.skin_near_rms_m, 1e3 * E.skin_rms_m, 1e3 * E.rib_mean_m, 1e3 * E.rib_worst_m,
+      1e3 * E.dome_mean_m, 1e3 * E.dome_p95_m);
 }
 
 }  // namespace respira::registration::testing

@@ -1,11 +1,11 @@
 // Twin experiments (issue 9, section 5): register the generic trunk to a
 // subject made from it with a known similarity and deformation, and compare
 // vertex by vertex with the truth.
-#include <cstdio>
+#include "twin.h"
 
 #include <gtest/gtest.h>
 
-#include "twin.h"
+#include <cstdio>
 
 namespace respira::registration::testing {
 namespace {
@@ -44,7 +44,8 @@ TEST(Twin, NoiseFreeRibRotationsRecovered) {
     const Eigen::Matrix3d Rr = r.rigid_pose[b].topLeftCorner<3, 3>() / r.scale;
     const Eigen::Matrix3d Rt = s.pose[b].topLeftCorner<3, 3>() / s.similarity.scale;
     worst_deg = std::max(worst_deg, RotationAngle(Rr.transpose() * Rt) * 180 / M_PI);
-    for (sim::Index e : m.rigid_bodies[b].elements) worst_m = std::max(worst_m, (r.x_subject.col(e) - s.x.col(e)).norm());
+    for (sim::Index e : m.rigid_bodies[b].elements)
+      worst_m = std::max(worst_m, (r.x_subject.col(e) - s.x.col(e)).norm());
   }
   const Errors E = Measure(m, s, r.x_subject);
   Print("noise-free", E);

@@ -5,11 +5,10 @@
 // (registration.h): surfaces with triangles are matched point to surface
 // (sim::SurfaceSearch, a BVH, exact closest point), point clouds point to
 // point (PointIndex, a nanoflann k-d tree).
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace respira::registration {
 
@@ -26,7 +25,8 @@ class PointIndex {
   // Index of the nearest point to q and its squared distance (m^2).
   int Nearest(const Eigen::Vector3d& q, double* distance2_m2 = nullptr) const;
   // The k nearest (ascending distance); fewer if the set is smaller.
-  void Knn(const Eigen::Vector3d& q, int k, std::vector<int>* indices, std::vector<double>* distance2_m2) const;
+  void Knn(const Eigen::Vector3d& q, int k, std::vector<int>* indices,
+           std::vector<double>* distance2_m2) const;
   const Eigen::Matrix3Xd& points() const;
 
  private:

@@ -16,9 +16,8 @@
 //                |ds| below translation_tolerance_m / extent);
 //   "no_convergence": max_iterations reached first;
 //   "failure": fewer than 6 pairs survived rejection, or a degenerate step.
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "respira/registration/correspondence.h"
 #include "respira/registration/transform_estimation.h"
@@ -47,6 +46,7 @@ struct IcpSummary {
 // source: 3 by N; target: the k-d tree of the target points; target_normals:
 // 3 by #target unit normals.
 IcpSummary AlignPointToPlane(const Eigen::Matrix3Xd& source, const PointIndex& target,
-                             const Eigen::Matrix3Xd& target_normals, const IcpOptions& options, Similarity* T);
+                             const Eigen::Matrix3Xd& target_normals, const IcpOptions& options,
+                             Similarity* T);
 
 }  // namespace respira::registration

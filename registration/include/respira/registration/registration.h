@@ -27,8 +27,8 @@
 //     subject's axes must roughly be the model's), each refined by robust
 //     point-to-plane ICP with scale on a k-d tree of the skin; the most
 //     inliers, then the lowest RMS, win. Markers are then matched to the
-//     closest point of the (deformed) skin in every outer loop. A scale outside [min_scale, max_scale] is refused
-//     (termination "failure") with a message suggesting a unit mismatch.
+//     closest point of the (deformed) skin in every outer loop. A scale outside [min_scale, max_scale] is
+//     refused (termination "failure") with a message suggesting a unit mismatch.
 //  2. "surface_alignment": each surface target with align_rigidly_first is
 //     aligned rigidly (robust point-to-plane ICP) to the model after stage 1.
 //  3. "piecewise": every rigid region its own rigid transform (bones stay
@@ -56,13 +56,12 @@
 // Units: metres throughout. Frames: the subject's (marker) frame for every
 // result; surfaces are given in their own frame (surface_alignment maps it to
 // the model/subject frame).
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "respira/sim/geometry.h"
 #include "respira/sim/model.h"
@@ -87,10 +86,10 @@ struct MarkerFrame {
 
 // A measured (possibly partial) surface matched point-to-surface.
 struct SurfaceTarget {
-  std::string name;     // e.g. the file name (used in reports)
-  int region = -1;      // model region it belongs to (e.g. diaphragm, skin)
-  Eigen::MatrixX3d V;   // #V by 3, metres, in the surface's own frame
-  sim::MatrixX3i F;     // #F by 3; may be empty for a point cloud (points matched to the model surface)
+  std::string name;    // e.g. the file name (used in reports)
+  int region = -1;     // model region it belongs to (e.g. diaphragm, skin)
+  Eigen::MatrixX3d V;  // #V by 3, metres, in the surface's own frame
+  sim::MatrixX3i F;    // #F by 3; may be empty for a point cloud (points matched to the model surface)
   bool align_rigidly_first = true;  // MRI and mocap frames differ: rigid pre-alignment to the marker fit
 };
 
@@ -109,8 +108,8 @@ struct RegistrationOptions {
   double surface_sigma_m = 1e-3;  // per-point noise of surface targets
   double marker_radius_m = 0.0;   // markers sit this far off the skin along its outward normal
   // ---- stages
-  bool fit_similarity = true;     // false: the model is already in the subject frame (scale 1)
-  bool piecewise = true;          // false: stop after the similarity (and surface alignment)
+  bool fit_similarity = true;               // false: the model is already in the subject frame (scale 1)
+  bool piecewise = true;                    // false: stop after the similarity (and surface alignment)
   double min_scale = 0.5, max_scale = 2.0;  // outside: refused (unit mismatch)
   // ---- robust similarity / ICP. Termination of each loop: the inlier set
   // repeats (trimmed Umeyama); the pose update below rotation_tolerance_rad
@@ -121,13 +120,13 @@ struct RegistrationOptions {
   double rotation_tolerance_rad = 1e-7;
   double translation_tolerance_m = 1e-7;
   double outlier_threshold_sigma = 5.0;  // 3D residual > this * marker_sigma_m * sqrt(3): outlier
-  double icp_max_distance_m = 0.05;      // ICP pairs farther apart than this are rejected (after the first pass)
+  double icp_max_distance_m = 0.05;  // ICP pairs farther apart than this are rejected (after the first pass)
   // ---- piecewise: embedded deformation graph of the non-rigid regions
-  double graph_spacing_m = 0.05;          // node spacing of the deformation graph
-  double smoothness_weight = 1.0;         // final weight of the graph's smoothness term (relative)
-  int max_piecewise_iterations = 10;      // outer loops (correspondences re-estimated, stiffness relaxed)
-  int max_solver_iterations = 50;         // Ceres iterations per outer loop
-  double max_surface_points = 4000;       // surface points used per target in the fit (evenly subsampled)
+  double graph_spacing_m = 0.05;      // node spacing of the deformation graph
+  double smoothness_weight = 1.0;     // final weight of the graph's smoothness term (relative)
+  int max_piecewise_iterations = 10;  // outer loops (correspondences re-estimated, stiffness relaxed)
+  int max_solver_iterations = 50;     // Ceres iterations per outer loop
+  double max_surface_points = 4000;   // surface points used per target in the fit (evenly subsampled)
   // Layers (skin, lungs) follow their bindings plus a correction graph (the
   // subject's soft-tissue thickness change), held to zero with this sigma.
   double layer_correction_sigma_m = 3e-3;
@@ -136,12 +135,12 @@ struct RegistrationOptions {
   // converged; else "no_convergence" after max_piecewise_iterations.
   double outer_tolerance_m = 1e-4;
   // ---- bounds checked on the result ("poor_fit" when broken)
-  double poor_fit_sigma = 3.0;            // inlier marker RMS (3D) <= this * marker_sigma_m
-  double joint_gap_max_m = 1e-3;          // joint anchors apart by at most this
-  double link_stretch_max = 0.2;          // elastic links within this fraction of (scaled) rest length
+  double poor_fit_sigma = 3.0;    // inlier marker RMS (3D) <= this * marker_sigma_m
+  double joint_gap_max_m = 1e-3;  // joint anchors apart by at most this
+  double link_stretch_max = 0.2;  // elastic links within this fraction of (scaled) rest length
   // ---- execution
   int threads = 1;
-  uint64_t seed = 0;                      // RANSAC / sampling seed (deterministic)
+  uint64_t seed = 0;  // RANSAC / sampling seed (deterministic)
 
   bool IsValid(std::string* error) const;
 };
@@ -169,14 +168,15 @@ struct RegistrationResult {
   // Per model.rigid_bodies: generic rest -> subject of that bone's elements,
   // x_subject = rigid_pose * x_rest (a rotation times the similarity's scale).
   std::vector<Eigen::Matrix4d> rigid_pose;
-  sim::Matrix3X<double> x_subject;            // every element, same order as model.x
-  std::vector<Eigen::Vector3d> marker_residual_m;  // measured - model point, per correspondence (NaN: missing)
-  std::vector<uint8_t> marker_outlier;        // flagged, not counted in the stats
+  sim::Matrix3X<double> x_subject;  // every element, same order as model.x
+  std::vector<Eigen::Vector3d>
+      marker_residual_m;                // measured - model point, per correspondence (NaN: missing)
+  std::vector<uint8_t> marker_outlier;  // flagged, not counted in the stats
   std::vector<Eigen::Matrix4d> surface_alignment;  // per surface: its frame -> subject frame (rigid)
   struct SurfaceDistance {
     std::vector<double> measured_to_model_m;  // per surface vertex, distance to the subject model surface
     ResidualStats stats;
-    double hausdorff_m = 0;                   // max of both directions (model side: the region's vertices)
+    double hausdorff_m = 0;  // max of both directions (model side: the region's vertices)
   };
   std::vector<SurfaceDistance> surface_distance;
   // Internal state carried between frames by Track (deformation graph
