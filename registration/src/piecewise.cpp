@@ -1,12 +1,12 @@
 // The piecewise stage: one Ceres problem per outer loop (piecewise.h).
 #include "piecewise.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include "respira/registration/correspondence.h"
 #include "respira/sim/contact.h"
@@ -24,14 +24,10 @@ constexpr int kScheduleSteps = 3;
 constexpr double kJointSigma_m = 1e-4;
 constexpr double kAxisSigma_rad = 1e-3;
 // Priors that remove the gauge freedoms without biasing observed parts:
-// layer corrections (soft-tissue thickness changes), soft-graph drift, bone
-// poses relative to the similarity.
-constexpr double kLayerPriorSigma_m = 5e-3;
+// soft-graph drift, bone poses relative to the similarity (the layer
+// corrections' prior is RegistrationOptions::layer_correction_sigma_m).
 constexpr double kSoftPriorSigma_m = 0.1;
 constexpr double kPosePriorSigma_rad = 0.2, kPosePriorSigma_m = 0.05;
-// Outer loops stop when no element moved more than this (and the outliers
-// and the schedule are settled).
-constexpr double kOuterTolerance_m = 1e-5;
 // Smallest dead zone of the link-length term (links of near-zero rest length).
 constexpr double kLinkBand_m = 5e-3;
 // Huber loss threshold in units of the residual's sigma.
@@ -210,13 +206,14 @@ PointExpr MarkerExpr(const PiecewiseData& d, size_t i) {
 
 Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
   Eigen::Matrix3Xd x(3, d.ex.element.size());
-  for (size_t e = 0; e < d.ex.element.size(); ++e) x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
+  for (size_t e = 0; e < d.ex.element.size(); ++e)
+    x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
   return x;
 }
 
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
-                             const std::vector<uint8_t>& valid, const RegistrationOptions& options, int first_step,
-                             int max_outer, PiecewiseState* s) {
+                             const std::vector<uint8_t>& valid, const RegistrationOptions& options,
+                             int first_step, int max_outer, PiecewiseState* s) {
   const sim::Model<double>& model = *d->model;
   const ModelExpressions& ex = d->ex;
   PiecewiseReport rep;
@@ -249,8 +246,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       const auto& tri = model.regions[d->marker_region].triangles;
       for (size_t i = 0; i < nm; ++i) {
         if (!valid[i]) continue;
-        const sim::ClosestFeature f = ss.Closest(measured[i] - (i < d->marker_offset.size() ? d->marker_offset[i]
-                                                                                            : Eigen::Vector3d::Zero()));
+        const sim::ClosestFeature f = ss.Closest(
+            measured[i] - (i < d->marker_offset.size() ? d->marker_offset[i] : Eigen::Vector3d::Zero()));
         if (f.triangle < 0) continue;
         for (int k = 0; k < 3; ++k) d->markers[i].corners[k] = tri(f.triangle, k);
         d->markers[i].barycentric = f.barycentric;
@@ -260,13 +257,23 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    // Markers.
+    // Markers: labelled ones point to point; unlabelled ones (auto placement)
+    // point to plane at their closest skin point, so that they do not drag the
+    // skin along itself.
     for (size_t i = 0; i < nm; ++i) {
       if (!valid[i] || s->outlier[i]) continue;
       PointExpr e = MarkerExpr(*d, i);
       e.c -= measured[i];
-      AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / sigma, new ceres::HuberLoss(kHuber),
-              s);
+      if (d->reestimate_markers) {
+        const auto& c = d->markers[i].corners;
+        Eigen::Vector3d n = (x.col(c[1]) - x.col(c[0])).cross(x.col(c[2]) - x.col(c[0]));
+        if (!(n.norm() > 0)) continue;
+        AddExpr(&problem, e, ExprCost::kPlane, n.normalized(), 0, 0, 1.0 / sigma,
+                new ceres::HuberLoss(kHuber), s);
+      } else {
+        AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / sigma,
+                new ceres::HuberLoss(kHuber), s);
+      }
     }
     // Surfaces: point to plane at the closest point of the deformed region.
     for (const auto& sf : d->surfaces) {
@@ -282,7 +289,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       for (Eigen::Index p = 0; p < sf.points.cols(); ++p) {
         const sim::ClosestFeature& f = feat[p];
         if (f.triangle < 0 || !(dist[p] <= trim)) continue;
-        const Eigen::Vector3d a = x.col(tri(f.triangle, 0)), b = x.col(tri(f.triangle, 1)), c = x.col(tri(f.triangle, 2));
+        const Eigen::Vector3d a = x.col(tri(f.triangle, 0)), b = x.col(tri(f.triangle, 1)),
+                              c = x.col(tri(f.triangle, 2));
         Eigen::Vector3d n = (b - a).cross(c - a);
         if (!(n.norm() > 0)) continue;
         n.normalize();
@@ -290,7 +298,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         for (int k = 0; k < 3; ++k)
           if (f.barycentric(k) != 0) AddScaled(ex.element[tri(f.triangle, k)], f.barycentric(k), &e);
         e.c -= sf.points.col(p);
-        AddExpr(&problem, e, ExprCost::kPlane, n, 0, 0, 1.0 / options.surface_sigma_m, new ceres::HuberLoss(kHuber), s);
+        AddExpr(&problem, e, ExprCost::kPlane, n, 0, 0, 1.0 / options.surface_sigma_m,
+                new ceres::HuberLoss(kHuber), s);
       }
     }
     // Joints (ball: anchors together; hinge: also the axes aligned).
@@ -302,11 +311,12 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         const Eigen::Vector3d a = AxisSim(model, ex, j.body_a, j.axis_a_body);
         const Eigen::Vector3d b = AxisSim(model, ex, j.body_b, j.axis_b_body);
         if (j.body_b >= 0) {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisCost, 3, 6, 6>(new AxisCost{a, b}), nullptr,
-                                   &s->poses[6 * j.body_a], &s->poses[6 * j.body_b]);
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisCost, 3, 6, 6>(new AxisCost{a, b}),
+                                   nullptr, &s->poses[6 * j.body_a], &s->poses[6 * j.body_b]);
         } else {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisWorldCost, 3, 6>(new AxisWorldCost{a, b}),
-                                   nullptr, &s->poses[6 * j.body_a]);
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<AxisWorldCost, 3, 6>(new AxisWorldCost{a, b}), nullptr,
+              &s->poses[6 * j.body_a]);
         }
       }
     }
@@ -314,7 +324,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     for (const auto& [e, soft] : ex.shared_soft) {
       PointExpr diff = soft;
       AddScaled(ex.element[e], -1.0, &diff);
-      AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr, s);
+      AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr,
+              s);
     }
     // Elastic links: a length change beyond link_stretch_max of the scaled
     // rest length (at least kLinkBand_m) costs; inside, links are free.
@@ -333,18 +344,20 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       for (const auto& [i, j] : G.edges) {
         const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();
         const double inv = stiff / (0.1 * std::max(len, 1e-3));
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}), nullptr,
-                                 &s->nodes[3 * (G.first_node + i)], &s->nodes[3 * (G.first_node + j)]);
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}),
+                                 nullptr, &s->nodes[3 * (G.first_node + i)],
+                                 &s->nodes[3 * (G.first_node + j)]);
       }
-      const double prior = g == 0 ? kSoftPriorSigma_m : kLayerPriorSigma_m;
+      const double prior = g == 0 ? kSoftPriorSigma_m : options.layer_correction_sigma_m;
       for (Eigen::Index j = 0; j < G.nodes.cols(); ++j)
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior}),
                                  nullptr, &s->nodes[3 * (G.first_node + j)]);
     }
     for (size_t b = 0; b < model.rigid_bodies.size(); ++b)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost), nullptr,
-                               &s->poses[6 * b]);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost),
+                               nullptr, &s->poses[6 * b]);
 
+    if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.max_num_iterations = options.max_solver_iterations;
@@ -362,7 +375,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       return rep;
     }
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
-    const double change = (x_new - x).colwise().norm().maxCoeff();
+    const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
     // Outliers, re-flagged from every valid marker.
     std::vector<double> dist;
@@ -380,7 +393,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       s->outlier[i] = o;
     }
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
-    if (schedule_done && !flags_changed && change < kOuterTolerance_m &&
+    if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {
       rep.termination_type = "converged";
       rep.message = "the model moved less than the tolerance in the last outer loop";
