@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   respira::apps::AddPhantomCommand(app, run);
   respira::apps::AddInfoCommand(app, run);
   respira::apps::AddImportMriCommand(app, run);
+  respira::apps::AddRegisterCommand(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -16,5 +16,6 @@ void AddSimulateCommand(CLI::App& app, CommandRunner& run);   // simulate.cpp
 void AddPhantomCommand(CLI::App& app, CommandRunner& run);    // phantom/phantom.cpp
 void AddInfoCommand(CLI::App& app, CommandRunner& run);       // info.cpp
 void AddImportMriCommand(CLI::App& app, CommandRunner& run);  // import_mri.cpp
+void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
 
 }  // namespace respira::apps

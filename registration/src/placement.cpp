@@ -256,13 +256,14 @@ int SelectReferenceFrame(const MarkerMatch& match, const data_io::MarkerTrajecto
       }
     }
     std::vector<int> chest, all;
-    for (size_t i = 0; i < match.markers.size(); ++i) {
+    for (size_t i = 0; i < match.point.size(); ++i) {
       bool everywhere = true;
       for (int f = 0; f < frames && everywhere; ++f)
         everywhere =
             trajectories.valid(f, match.point[i]) && trajectories.Position(f, match.point[i]).allFinite();
       if (!everywhere) continue;
       all.push_back(match.point[i]);
+      if (i >= match.markers.size()) continue;  // unlabelled (--placement auto): no place on the model
       const Eigen::Vector3d p = CorrespondencePoint(match.markers[i], model.x);
       double best = std::numeric_limits<double>::infinity();
       sim::Index nearest = -1;

@@ -91,6 +91,8 @@ int UsableMarkers(const MarkerMatch& match, const data_io::MarkerTrajectories& t
 //    chest-wall markers measured in every frame. Chest-wall markers are those
 //    whose model point is nearest to a rigid region (ribs, sternum) among the
 //    non-layer regions; if fewer than 3, every matched marker.
+// With unlabelled points (match.markers empty, match.point every point of
+// the file: --placement auto) every point counts as a chest-wall marker.
 // The chosen frame must have at least 3 usable markers. Throws IoError
 // (markers_file, "--frame", ...) otherwise, or for a bad spec.
 int SelectReferenceFrame(const MarkerMatch& match, const data_io::MarkerTrajectories& trajectories,

@@ -1,0 +1,182 @@
+// `respira register`, end to end: a twin (the 20 mm generic trunk's skin
+// vertices moved by a known similarity, written as CSV markers with the
+// data_io writer, and a placement map of those vertices) is registered and
+// the similarity recovered; bad inputs exit 2 naming the file and the item.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "apps/cli_test_util.h"
+#include "respira/data_io/markers.h"
+#include "respira/data_io/mesh_io.h"
+#include "respira/data_io/scene.h"
+#include "respira/data_io/vtk_output.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using respira::testing::RunRespira;
+
+constexpr double kPi = 3.14159265358979323846;
+
+class RegisterCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(
+        (fs::temp_directory_path() / ("respira_register_" + std::to_string(::getpid()))).string());
+    fs::remove_all(*dir_);
+    std::string out;
+    ASSERT_EQ(RunRespira("phantom trunk --mean-edge-m 0.02 --out '" + *dir_ + "/generic'", &out), 0) << out;
+    scene_ = new respira::data_io::Scene(respira::data_io::LoadScene(*dir_ + "/generic/scene.json"));
+    // Markers on every 25th skin vertex of the front and the sides (y > -0.05 m).
+    const auto& m = scene_->model;
+    const auto& skin = m.regions[static_cast<size_t>(m.FindRegion("skin"))];
+    for (size_t i = 0; i < skin.elements.size(); i += 25)
+      if (m.x(1, skin.elements[i]) > -0.05) vertices_->push_back(static_cast<int>(i));
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(*dir_, ec);
+    delete dir_;
+    delete scene_;
+  }
+  static std::string Generic() { return *dir_ + "/generic/scene.json"; }
+  std::string Path(const std::string& name) const { return *dir_ + "/" + name; }
+  static Eigen::Matrix4d Truth() {
+    Eigen::Matrix4d S = Eigen::Matrix4d::Identity();
+    S.topLeftCorner<3, 3>() =
+        1.05 * Eigen::AngleAxisd(5 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    S.topRightCorner<3, 1>() = Eigen::Vector3d(0.02, 0.01, -0.01);
+    return S;
+  }
+  // Markers M00, M01, ... at the placed skin vertices moved by S, 3 frames,
+  // lengths multiplied by `unit_factor` (1000: millimetres written as metres).
+  static void WriteMarkers(const std::string& path, double unit_factor = 1.0) {
+    const auto& m = scene_->model;
+    const auto& skin = m.regions[static_cast<size_t>(m.FindRegion("skin"))];
+    respira::data_io::MarkerTrajectories t;
+    for (size_t k = 0; k < vertices_->size(); ++k) t.labels.push_back(Label(k));
+    t.rate_hz = 100;
+    t.Resize(3, static_cast<int>(vertices_->size()));
+    const Eigen::Matrix4d S = Truth();
+    for (int f = 0; f < 3; ++f)
+      for (size_t k = 0; k < vertices_->size(); ++k) {
+        const Eigen::Vector3d p = m.x.col(skin.elements[static_cast<size_t>((*vertices_)[k])]);
+        t.Set(f, static_cast<int>(k), unit_factor * (S.topLeftCorner<3, 3>() * p + S.topRightCorner<3, 1>()));
+      }
+    respira::data_io::WriteMarkerCsv(path, t);
+  }
+  static std::string Label(size_t k) {
+    return (k < 10 ? "M0" : "M") + std::to_string(k);
+  }
+  // A placement map of the first n markers (all if n < 0), optionally with a bad entry appended.
+  static void WriteMap(const std::string& path, int n = -1, const std::string& extra = "") {
+    std::ofstream o(path);
+    o << R"({"format": "respira-marker-placement", "version": 1, "markers": [)";
+    const size_t count = n < 0 ? vertices_->size() : static_cast<size_t>(n);
+    for (size_t k = 0; k < count; ++k)
+      o << (k ? ",\n" : "") << R"({"label": ")" << Label(k) << R"(", "region": "skin", "vertex": )"
+        << (*vertices_)[k] << "}";
+    if (!extra.empty()) o << (count ? ",\n" : "") << extra;
+    o << "]}\n";
+  }
+  static std::string* dir_;
+  static respira::data_io::Scene* scene_;
+  static std::vector<int>* vertices_;
+};
+std::string* RegisterCli::dir_ = nullptr;
+respira::data_io::Scene* RegisterCli::scene_ = nullptr;
+std::vector<int>* RegisterCli::vertices_ = new std::vector<int>();
+
+TEST_F(RegisterCli, RecoversAKnownSimilarityAndWritesTheSubjectScene) {
+  ASSERT_GE(vertices_->size(), 20u);
+  WriteMarkers(Path("markers.csv"));
+  WriteMap(Path("map.json"));
+  std::string out;
+  const int rc = RunRespira("register --model '" + Generic() + "' --markers '" + Path("markers.csv") +
+                                "' --placement '" + Path("map.json") + "' --out '" + Path("twin") + "'",
+                            &out);
+  ASSERT_EQ(rc, 0) << out;
+  std::ifstream in(Path("twin/registration.json"));
+  const Json r = Json::parse(in);
+  EXPECT_EQ(r["termination_type"], "converged");
+  EXPECT_NEAR(r["similarity"]["scale"].get<double>(), 1.05, 1e-3);
+  const Eigen::Matrix4d S = Truth();
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r["similarity"]["matrix"][i][3].get<double>(), S(i, 3), 1e-3) << i;
+  EXPECT_LT(r["markers"]["inliers"]["rms_m"].get<double>(), 0.5e-3);
+  EXPECT_EQ(r["markers"]["each"].size(), vertices_->size());
+  EXPECT_EQ(r["inputs"]["frame"], 0);
+  EXPECT_TRUE(r["subject_scene"]["usable"].get<bool>());
+  // The subject scene loads, with the generic's element count, and its skin is the truth's.
+  const auto subject = respira::data_io::LoadScene(Path("twin/subject/scene.json"));
+  ASSERT_EQ(subject.model.num_elements(), scene_->model.num_elements());
+  const auto& skin = scene_->model.regions[static_cast<size_t>(scene_->model.FindRegion("skin"))];
+  double sum2 = 0;
+  for (auto e : skin.elements) {
+    const Eigen::Vector3d truth = S.topLeftCorner<3, 3>() * scene_->model.x.col(e) + S.topRightCorner<3, 1>();
+    sum2 += (subject.model.x_rest.col(e) - truth).squaredNorm();
+  }
+  const double skin_rms = std::sqrt(sum2 / static_cast<double>(skin.elements.size()));
+  std::printf("skin vertex RMS error %.3f mm\n", 1e3 * skin_rms);
+  EXPECT_LT(skin_rms, 2e-3);
+  const auto residuals = respira::data_io::ReadPolyDataFrame(Path("twin/residuals.vtp"));
+  EXPECT_EQ(residuals.V_m.rows(), static_cast<Eigen::Index>(vertices_->size()));
+}
+
+TEST_F(RegisterCli, BadInputsExit2NamingTheFileAndItem) {
+  WriteMarkers(Path("markers.csv"));
+  auto run = [&](const std::string& map_extra, int n, const std::string& more = "") {
+    WriteMap(Path("bad_map.json"), n, map_extra);
+    std::string out;
+    const int rc =
+        RunRespira("register --model '" + Generic() + "' --markers '" + Path("markers.csv") +
+                       "' --placement '" + Path("bad_map.json") + "' --out '" + Path("bad") + "' " + more,
+                   &out);
+    return std::make_pair(rc, out);
+  };
+  auto expect = [](const std::pair<int, std::string>& r, const std::vector<std::string>& fragments) {
+    EXPECT_EQ(r.first, 2) << r.second;
+    for (const auto& f : fragments) EXPECT_NE(r.second.find(f), std::string::npos) << f << "\n" << r.second;
+  };
+  expect(run(R"({"label": "X1", "region": "skn", "vertex": 1})", 5),
+         {"bad_map.json: /markers/5/region: no region named \"skn\""});
+  expect(run(R"({"label": "X1", "region": "skin", "vertex": 99999})", 5),
+         {"bad_map.json: /markers/5/vertex: vertex 99999 out of range"});
+  // Labels the file does not have: listed, and with fewer than 3 left, an error naming both files.
+  expect(
+      run(R"({"label": "NOPE1", "region": "skin", "vertex": 1}, {"label": "NOPE2", "region": "skin", "vertex": 2})",
+          2),
+      {"bad_map.json: /markers: only 2 of its 4 labels are in", "markers.csv"});
+  expect(run("", 2), {"only 2 of its 2 labels", "at least 3"});
+  // A surface without triangles.
+  {
+    std::ofstream o(Path("points.off"));
+    o << "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n";
+  }
+  expect(run("", -1, "--surface '" + Path("points.off") + "' --surface-region diaphragm"), {"points.off"});
+  expect(run("", -1, "--surface '" + Path("points.off") + "' --surface-region lung"),
+         {"no region named \"lung\""});
+  // Millimetres written as metres: the scale (1000) is refused as a unit mismatch.
+  WriteMarkers(Path("markers_mm.csv"), 1000.0);
+  WriteMap(Path("map.json"));
+  std::string out;
+  const int rc = RunRespira("register --model '" + Generic() + "' --markers '" + Path("markers_mm.csv") +
+                                "' --placement '" + Path("map.json") + "' --out '" + Path("mm") + "'",
+                            &out);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("markers_mm.csv"), std::string::npos) << out;
+  EXPECT_NE(out.find("unit"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(Path("mm/registration.json")));
+  // A frame out of range, and a bad option.
+  expect(run("", -1, "--frame 7"), {"markers.csv: --frame: frame 7 out of range"});
+  expect(run("", -1, "--marker-sigma-mm -1"), {"--marker-sigma-mm"});
+}
+
+}  // namespace
