@@ -9,7 +9,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
 #include "apps/cli_test_util.h"
@@ -58,7 +60,10 @@ class RegisterCli : public ::testing::Test {
   }
   // Markers M00, M01, ... at the placed skin vertices moved by S, 3 frames,
   // lengths multiplied by `unit_factor` (1000: millimetres written as metres).
-  static void WriteMarkers(const std::string& path, double unit_factor = 1.0) {
+  // noise_m: Gaussian noise per axis (seeded).
+  static void WriteMarkers(const std::string& path, double unit_factor = 1.0, double noise_m = 0.0) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 1.0);
     const auto& m = scene_->model;
     const auto& skin = m.regions[static_cast<size_t>(m.FindRegion("skin"))];
     respira::data_io::MarkerTrajectories t;
@@ -69,13 +74,13 @@ class RegisterCli : public ::testing::Test {
     for (int f = 0; f < 3; ++f)
       for (size_t k = 0; k < vertices_->size(); ++k) {
         const Eigen::Vector3d p = m.x.col(skin.elements[static_cast<size_t>((*vertices_)[k])]);
-        t.Set(f, static_cast<int>(k), unit_factor * (S.topLeftCorner<3, 3>() * p + S.topRightCorner<3, 1>()));
+        const Eigen::Vector3d n(noise(rng), noise(rng), noise(rng));
+        t.Set(f, static_cast<int>(k),
+              unit_factor * (S.topLeftCorner<3, 3>() * p + S.topRightCorner<3, 1>() + noise_m * n));
       }
     respira::data_io::WriteMarkerCsv(path, t);
   }
-  static std::string Label(size_t k) {
-    return (k < 10 ? "M0" : "M") + std::to_string(k);
-  }
+  static std::string Label(size_t k) { return (k < 10 ? "M0" : "M") + std::to_string(k); }
   // A placement map of the first n markers (all if n < 0), optionally with a bad entry appended.
   static void WriteMap(const std::string& path, int n = -1, const std::string& extra = "") {
     std::ofstream o(path);
@@ -128,6 +133,94 @@ TEST_F(RegisterCli, RecoversAKnownSimilarityAndWritesTheSubjectScene) {
   EXPECT_LT(skin_rms, 2e-3);
   const auto residuals = respira::data_io::ReadPolyDataFrame(Path("twin/residuals.vtp"));
   EXPECT_EQ(residuals.V_m.rows(), static_cast<Eigen::Index>(vertices_->size()));
+}
+
+// The truth's diaphragm as a surface in the markers' frame, and tracking of
+// the three (identical) frames.
+TEST_F(RegisterCli, SurfacesAndTracking) {
+  WriteMarkers(Path("markers.csv"));
+  WriteMap(Path("map.json"));
+  const auto& m = scene_->model;
+  const auto& dome = m.regions[static_cast<size_t>(m.FindRegion("diaphragm"))];
+  std::map<int, int> local;
+  for (size_t i = 0; i < dome.elements.size(); ++i) local.emplace(dome.elements[i], static_cast<int>(i));
+  respira::data_io::Mesh mesh;
+  mesh.V.resize(static_cast<Eigen::Index>(dome.elements.size()), 3);
+  const Eigen::Matrix4d S = Truth();
+  for (size_t i = 0; i < dome.elements.size(); ++i)
+    mesh.V.row(static_cast<Eigen::Index>(i)) =
+        (S.topLeftCorner<3, 3>() * m.x.col(dome.elements[i]) + S.topRightCorner<3, 1>()).transpose();
+  mesh.F.resize(dome.triangles.rows(), 3);
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) mesh.F(f, k) = local.at(dome.triangles(f, k));
+  respira::data_io::WriteMesh(Path("dome.ply"), mesh);
+  std::string out;
+  const int rc = RunRespira("register --model '" + Generic() + "' --markers '" + Path("markers.csv") +
+                                "' --placement '" + Path("map.json") + "' --surface '" + Path("dome.ply") +
+                                "' --surface-region diaphragm --surface-frame markers --track --out '" +
+                                Path("track") + "'",
+                            &out);
+  ASSERT_EQ(rc, 0) << out;
+  std::ifstream in(Path("track/registration.json"));
+  const Json r = Json::parse(in);
+  ASSERT_EQ(r["surfaces"].size(), 1u);
+  EXPECT_EQ(r["surfaces"][0]["region"], "diaphragm");
+  EXPECT_LT(r["surfaces"][0]["measured_to_model"]["rms_m"].get<double>(), 0.5e-3);
+  const auto d = respira::data_io::ReadPolyDataFrame(Path("track/subject/dome_distance.vtp"));
+  EXPECT_EQ(d.V_m.rows(), mesh.V.rows());
+  ASSERT_EQ(d.point_data.size(), 1u);
+  EXPECT_EQ(d.point_data[0].name, "distance_m");
+  EXPECT_LT(d.point_data[0].values.maxCoeff(), 2e-3);
+  // tracking.csv: one row per frame; the spine (fixed bone) pose is the similarity's translation part.
+  const auto csv = respira::testing::ReadCsv(Path("track/tracking.csv"));
+  ASSERT_EQ(csv.rows.size(), 3u);
+  EXPECT_EQ(csv.header.front(), "time_s");
+  EXPECT_EQ(csv.header.back(), "marker_rms_m");
+  for (double rms : csv.Column("marker_rms_m")) EXPECT_LT(rms, 0.5e-3);
+  const auto times = csv.Column("time_s");
+  EXPECT_NEAR(times[2] - times[0], 0.02, 1e-12);
+  EXPECT_EQ(respira::data_io::ReadPvd(Path("track/skin.pvd")).size(), 3u);
+}
+
+// Markers on bones cannot follow noise: 1 mm noise on 4 vertices of each of
+// 8 ribs with 0.05 mm stated is a poor fit: exit 4, unless accepted.
+TEST_F(RegisterCli, PoorFitExits4UnlessAccepted) {
+  const auto& m = scene_->model;
+  respira::data_io::MarkerTrajectories t;
+  std::ostringstream map;
+  map << R"({"format": "respira-marker-placement", "version": 1, "markers": [)";
+  std::vector<Eigen::Vector3d> points;
+  for (const char* rib :
+       {"rib_R03", "rib_L03", "rib_R05", "rib_L05", "rib_R07", "rib_L07", "rib_R09", "rib_L09"}) {
+    const auto& r = m.regions[static_cast<size_t>(m.FindRegion(rib))];
+    for (size_t v = 0; v < r.elements.size(); v += r.elements.size() / 4) {
+      const std::string label = std::string(rib) + "_" + std::to_string(v);
+      map << (t.labels.empty() ? "" : ",") << R"({"label": ")" << label << R"(", "region": ")" << rib
+          << R"(", "vertex": )" << v << "}";
+      t.labels.push_back(label);
+      points.push_back(m.x.col(r.elements[v]));
+    }
+  }
+  map << "]}";
+  std::ofstream(Path("rib_map.json")) << map.str();
+  t.rate_hz = 100;
+  t.Resize(1, static_cast<int>(points.size()));
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  for (size_t k = 0; k < points.size(); ++k)
+    t.Set(0, static_cast<int>(k), points[k] + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+  respira::data_io::WriteMarkerCsv(Path("rib_markers.csv"), t);
+  const std::string args = "register --model '" + Generic() + "' --markers '" + Path("rib_markers.csv") +
+                           "' --placement '" + Path("rib_map.json") + "' --marker-sigma-mm 0.05 --out '" +
+                           Path("poor") + "'";
+  std::string out;
+  EXPECT_EQ(RunRespira(args, &out), 4) << out;
+  EXPECT_NE(out.find("--accept-poor-fit"), std::string::npos) << out;
+  EXPECT_TRUE(fs::exists(Path("poor/registration.json")));
+  std::ifstream in(Path("poor/registration.json"));
+  EXPECT_NE(Json::parse(in)["termination_type"], "converged");
+  std::string accepted;
+  EXPECT_EQ(RunRespira(args + " --accept-poor-fit", &accepted), 0) << accepted;
 }
 
 TEST_F(RegisterCli, BadInputsExit2NamingTheFileAndItem) {
