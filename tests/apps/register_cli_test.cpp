@@ -182,6 +182,58 @@ TEST_F(RegisterCli, SurfacesAndTracking) {
   EXPECT_EQ(respira::data_io::ReadPvd(Path("track/skin.pvd")).size(), 3u);
 }
 
+// Hemispheric markers 6 mm off the skin along its outward normal: with
+// --marker-radius-mm 6 the registered skin is the truth's; without, it is
+// pushed out by about the radius.
+TEST_F(RegisterCli, MarkerRadiusOffsetsAlongTheSkinNormal) {
+  const auto& m = scene_->model;
+  const auto& skin = m.regions[static_cast<size_t>(m.FindRegion("skin"))];
+  std::map<int, Eigen::Vector3d> normal;  // area-weighted vertex normals (outward)
+  for (Eigen::Index f = 0; f < skin.triangles.rows(); ++f) {
+    const Eigen::Vector3d a = m.x.col(skin.triangles(f, 0)), b = m.x.col(skin.triangles(f, 1)),
+                          c = m.x.col(skin.triangles(f, 2));
+    for (int k = 0; k < 3; ++k) {
+      auto it = normal.emplace(skin.triangles(f, k), Eigen::Vector3d::Zero()).first;
+      it->second += (b - a).cross(c - a);
+    }
+  }
+  const Eigen::Matrix4d S = Truth();
+  const Eigen::Matrix3d R = S.topLeftCorner<3, 3>() / 1.05;
+  respira::data_io::MarkerTrajectories t;
+  for (size_t k = 0; k < vertices_->size(); ++k) t.labels.push_back(Label(k));
+  t.rate_hz = 100;
+  t.Resize(1, static_cast<int>(vertices_->size()));
+  for (size_t k = 0; k < vertices_->size(); ++k) {
+    const auto e = skin.elements[static_cast<size_t>((*vertices_)[k])];
+    const Eigen::Vector3d p = S.topLeftCorner<3, 3>() * m.x.col(e) + S.topRightCorner<3, 1>();
+    t.Set(0, static_cast<int>(k), p + 0.006 * (R * normal.at(e).normalized()));
+  }
+  respira::data_io::WriteMarkerCsv(Path("radius.csv"), t);
+  WriteMap(Path("map.json"));
+  auto skin_error = [&](const std::string& extra, const std::string& out_dir) {
+    std::string out;
+    EXPECT_EQ(RunRespira("register --model '" + Generic() + "' --markers '" + Path("radius.csv") +
+                             "' --placement '" + Path("map.json") + "' --accept-poor-fit " + extra +
+                             " --out '" + Path(out_dir) + "'",
+                         &out),
+              0)
+        << out;
+    const auto subject = respira::data_io::LoadScene(Path(out_dir + "/subject/scene.json"));
+    double sum = 0;
+    for (int v : *vertices_) {
+      const auto e = skin.elements[static_cast<size_t>(v)];
+      sum += (subject.model.x_rest.col(e) - (S.topLeftCorner<3, 3>() * m.x.col(e) + S.topRightCorner<3, 1>()))
+                 .norm();
+    }
+    return sum / static_cast<double>(vertices_->size());
+  };
+  const double with = skin_error("--marker-radius-mm 6", "radius"), without = skin_error("", "no_radius");
+  std::printf("mean skin error under the markers: %.2f mm with the radius, %.2f mm without\n", 1e3 * with,
+              1e3 * without);
+  EXPECT_LT(with, 1e-3);
+  EXPECT_GT(without, 4e-3);
+}
+
 // Markers on bones cannot follow noise: 1 mm noise on 4 vertices of each of
 // 8 ribs with 0.05 mm stated is a poor fit: exit 4, unless accepted.
 TEST_F(RegisterCli, PoorFitExits4UnlessAccepted) {
