@@ -220,7 +220,9 @@ void WriteTrackingOutputs(const std::string& dir, const sim::Model<double>& mode
     const RegistrationResult& r = per_frame[f];
     for (size_t b = 0; b < model.rigid_bodies.size(); ++b) {
       const Eigen::Matrix4d M = b < r.rigid_pose.size() ? r.rigid_pose[b] : Eigen::Matrix4d::Constant(NAN);
-      const Eigen::AngleAxisd aa(Eigen::Matrix3d(M.topLeftCorner<3, 3>()));
+      // rigid_pose is s R | t (it carries the fitted scale): the rotation vector of R.
+      const double scale = std::cbrt(M.topLeftCorner<3, 3>().determinant());
+      const Eigen::AngleAxisd aa(Eigen::Matrix3d(M.topLeftCorner<3, 3>() / scale));
       const Eigen::Vector3d rv = aa.angle() * aa.axis();
       for (int k = 0; k < 3; ++k) put(M(k, 3));
       for (int k = 0; k < 3; ++k) put(rv[k]);

@@ -13,7 +13,7 @@
 //   DIR/subject/<name>_distance.vtp   each surface target in the subject frame with distance_m per point
 //   DIR/tracking.csv             --track: time_s, per rigid region
 //   <name>.tx_m,.ty_m,.tz_m,.rx_rad,.ry_rad,.rz_rad
-//                                (translation and rotation vector of its pose), marker_rms_m
+//                                (translation and rotation vector of its pose s R | t), marker_rms_m
 //   DIR/skin.pvd + DIR/skin/*.vtp     --track: the tracked skin as a VTK time series
 // Units: metres, radians, seconds.
 #include <string>
