@@ -180,6 +180,14 @@ TEST_F(RegisterCli, SurfacesAndTracking) {
   const auto times = csv.Column("time_s");
   EXPECT_NEAR(times[2] - times[0], 0.02, 1e-12);
   EXPECT_EQ(respira::data_io::ReadPvd(Path("track/skin.pvd")).size(), 3u);
+  // Every frame is the truth: the spine's pose is the similarity (5 degrees about z; t).
+  for (size_t f = 0; f < 3; ++f) {
+    EXPECT_NEAR(csv.Column("spine.rz_rad")[f], 5 * kPi / 180, 0.1 * kPi / 180) << f;
+    EXPECT_NEAR(std::hypot(csv.Column("spine.rx_rad")[f], csv.Column("spine.ry_rad")[f]), 0.0,
+                0.1 * kPi / 180);
+    EXPECT_NEAR(csv.Column("spine.tx_m")[f], S(0, 3), 1e-3) << f;
+    EXPECT_NEAR(csv.Column("spine.tz_m")[f], S(2, 3), 1e-3) << f;
+  }
 }
 
 // Hemispheric markers 6 mm off the skin along its outward normal: with
