@@ -61,7 +61,9 @@ class RegisterCli : public ::testing::Test {
   // Markers M00, M01, ... at the placed skin vertices moved by S, 3 frames,
   // lengths multiplied by `unit_factor` (1000: millimetres written as metres).
   // noise_m: Gaussian noise per axis (seeded).
-  static void WriteMarkers(const std::string& path, double unit_factor = 1.0, double noise_m = 0.0) {
+  // missing_every: every n-th sample missing (0: none). A .trc path is written as TRC in millimetres.
+  static void WriteMarkers(const std::string& path, double unit_factor = 1.0, double noise_m = 0.0,
+                           int missing_every = 0) {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, 1.0);
     const auto& m = scene_->model;
@@ -75,10 +77,14 @@ class RegisterCli : public ::testing::Test {
       for (size_t k = 0; k < vertices_->size(); ++k) {
         const Eigen::Vector3d p = m.x.col(skin.elements[static_cast<size_t>((*vertices_)[k])]);
         const Eigen::Vector3d n(noise(rng), noise(rng), noise(rng));
+        if (missing_every > 0 && (f * 7 + static_cast<int>(k)) % missing_every == 0) continue;
         t.Set(f, static_cast<int>(k),
               unit_factor * (S.topLeftCorner<3, 3>() * p + S.topRightCorner<3, 1>() + noise_m * n));
       }
-    respira::data_io::WriteMarkerCsv(path, t);
+    if (path.size() > 4 && path.substr(path.size() - 4) == ".trc")
+      respira::data_io::WriteTrc(path, t);
+    else
+      respira::data_io::WriteMarkerCsv(path, t);
   }
   static std::string Label(size_t k) { return (k < 10 ? "M0" : "M") + std::to_string(k); }
   // A placement map of the first n markers (all if n < 0), optionally with a bad entry appended.
@@ -133,6 +139,37 @@ TEST_F(RegisterCli, RecoversAKnownSimilarityAndWritesTheSubjectScene) {
   EXPECT_LT(skin_rms, 2e-3);
   const auto residuals = respira::data_io::ReadPolyDataFrame(Path("twin/residuals.vtp"));
   EXPECT_EQ(residuals.V_m.rows(), static_cast<Eigen::Index>(vertices_->size()));
+}
+
+// The same twin as TRC (millimetres) with 1 mm noise and 10% missing samples.
+TEST_F(RegisterCli, NoisyTrcTwin) {
+  WriteMarkers(Path("noisy.trc"), 1.0, 1e-3, 10);
+  WriteMap(Path("map.json"));
+  std::string out;
+  ASSERT_EQ(
+      RunRespira("register --model '" + Generic() + "' --markers '" + Path("noisy.trc") + "' --placement '" +
+                     Path("map.json") + "' --accept-poor-fit --out '" + Path("noisy") + "'",
+                 &out),
+      0)
+      << out;
+  std::ifstream in(Path("noisy/registration.json"));
+  const Json r = Json::parse(in);
+  EXPECT_NEAR(r["similarity"]["scale"].get<double>(), 1.05, 0.01);
+  // Frame 0 misses every 10th marker; the default frame is the first with the most usable markers.
+  EXPECT_EQ(r["inputs"]["frame"], 0);
+  EXPECT_LE(r["markers"]["inliers"]["rms_m"].get<double>(), 2 * std::sqrt(3.0) * 1e-3);
+  const Eigen::Matrix4d S = Truth();
+  const auto subject = respira::data_io::LoadScene(Path("noisy/subject/scene.json"));
+  const auto& skin = scene_->model.regions[static_cast<size_t>(scene_->model.FindRegion("skin"))];
+  double sum2 = 0;
+  for (int v : *vertices_) {
+    const auto e = skin.elements[static_cast<size_t>(v)];
+    const Eigen::Vector3d truth = S.topLeftCorner<3, 3>() * scene_->model.x.col(e) + S.topRightCorner<3, 1>();
+    sum2 += (subject.model.x_rest.col(e) - truth).squaredNorm();
+  }
+  const double rms = std::sqrt(sum2 / static_cast<double>(vertices_->size()));
+  std::printf("skin error at the markers' vertices: %.2f mm RMS (1 mm noise per axis)\n", 1e3 * rms);
+  EXPECT_LT(rms, 3e-3);
 }
 
 // The truth's diaphragm as a surface in the markers' frame, and tracking of
