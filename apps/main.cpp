@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   respira::apps::AddImportMriCommand(app, run);
   respira::apps::AddCalibrateCommand(app, run);
   respira::apps::AddExportCommand(app, run);
+  respira::apps::AddRegisterCommand(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -18,5 +18,6 @@ void AddInfoCommand(CLI::App& app, CommandRunner& run);       // info.cpp
 void AddImportMriCommand(CLI::App& app, CommandRunner& run);  // import_mri.cpp
 void AddCalibrateCommand(CLI::App& app, CommandRunner& run);  // calibrate.cpp
 void AddExportCommand(CLI::App& app, CommandRunner& run);     // export.cpp
+void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
 
 }  // namespace respira::apps
