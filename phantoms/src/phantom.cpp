@@ -248,6 +248,7 @@ data_io::Scene SceneAssembler::Parse(const Json& scene) const {
 
 double SceneAssembler::StableTimeStep(const Json& scene) const {
   data_io::Scene s = Parse(scene);
+  loaded_ = true;
   sim::Simulator<double> simulator(&s.model, s.options);
   const double critical = simulator.EstimateCriticalTimeStep();
   if (!(critical > 0)) throw std::runtime_error("phantom: could not estimate the critical time step");
@@ -262,8 +263,10 @@ PhantomScene SceneAssembler::Finish(Json scene, double time_step_s, std::string 
   const double steps = std::round(sim["duration_s"].get<double>() / time_step_s);
   sim["monitor_every_n_steps"] = std::max(1, static_cast<int>(std::round(steps / 500)));
   sim["frame_every_n_steps"] = std::max(1, static_cast<int>(std::round(steps / 50)));
-  Progress(0.8, "checking the scene");
-  Parse(scene);  // throws if anything is wrong
+  if (!loaded_) {
+    Progress(0.8, "checking the scene");
+    Parse(scene);  // throws if anything is wrong
+  }
   PhantomScene out;
   out.scene_json = scene.dump(2) + "\n";
   out.meshes = std::move(meshes_);

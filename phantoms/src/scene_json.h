@@ -116,7 +116,10 @@ class SceneAssembler {
 
   // Sets the time step (StableTimeStep if time_step_s <= 0), the sampling
   // intervals (about 500 monitor rows and 50 frames), validates the scene by
-  // loading it and returns it with its meshes.
+  // loading it and returns it with its meshes. If StableTimeStep already
+  // loaded the scene (which differs from the final one only in its
+  // description, time step and sampling), it is not loaded again: loading is
+  // most of the time of a large phantom (a 655k-node sphere: ~10 s each).
   PhantomScene Finish(Json scene, double time_step_s, std::string summary);
 
   void Progress(double fraction, const std::string& stage) const {
@@ -126,6 +129,7 @@ class SceneAssembler {
  private:
   ProgressCallback progress_;
   std::vector<PhantomMesh> meshes_;
+  mutable bool loaded_ = false;  // StableTimeStep loaded the scene
 };
 
 // Inline form of a scene (every region mesh file replaced by the mesh).

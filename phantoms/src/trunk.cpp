@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "respira/phantoms/biceps_shapes.h"
 #include "respira/phantoms/trunk_shapes.h"
 #include "respira/sim/geometry.h"
 #include "scene_json.h"
@@ -154,11 +155,19 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   // Sternum along the anterior ends of the true ribs.
   const int n_true = std::min(7, N);
   {
-    const double y0 = B[0] * std::cos(gap[0]), y1 = B[n_true - 1] * std::cos(gap[n_true - 1]);
+    // From below the lowest true rib's anterior end up along the line of
+    // the rib ends to above the skin's top (the manubrium reaches above the
+    // first rib's anterior end): the skin in front of it, up to the neck,
+    // then has bone beneath to follow (issue 8 item 4: without it 68 skin
+    // nodes above the sternum's top could not be bound at their rest
+    // position).
+    const Eigen::Vector3d bottom(0, B[n_true - 1] * std::cos(gap[n_true - 1]), zp[n_true - 1] - drop - 0.02);
+    const Eigen::Vector3d first_end(0, B[0] * std::cos(gap[0]), zp[0] - drop + 0.02);
+    const Eigen::Vector3d up = (first_end - bottom) / (first_end.z() - bottom.z());  // per metre of height
+    const Eigen::Vector3d top = bottom + (z_top + 0.01 - bottom.z()) * up;
     Eigen::MatrixX3d V;
     sim::MatrixX3i F;
-    MakeStraightBoxTube({0, y0, zp[0] - drop + 0.02}, {0, y1, zp[n_true - 1] - drop - 0.02}, 0.03, 0.012, &V,
-                        &F);
+    MakeStraightBoxTube(top, bottom, 0.03, 0.012, &V, &F);
     regions.push_back(
         RigidRegion("sternum", scene.Mesh("sternum", V, F), 0.1, false, 0.1 / 8 / a.damping_time_s));
   }
@@ -237,6 +246,16 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
     Eigen::MatrixX3d V;
     sim::MatrixX3i F;
     MakeStraightBoxTube({0, -0.02, dome_h + 0.06}, {0, 0.02, dome_h + 0.06}, 0.04, 0.03, &V, &F);
+    // Plus a ball 3 cm below the top of the lungs (the upper mediastinum,
+    // reaching the thoracic inlet), above the box so that the tendon links
+    // still reach the box: the lung apex follows it (issue 8 item 4: nothing
+    // else lies beneath the apex, which could not be bound at its rest
+    // position; a ball's normals reach every point above it).
+    const double ball_r = std::min(0.4 * b_d, 0.5 * (z_top - 0.04 - (dome_h + 0.075) - 0.005));
+    Eigen::MatrixX3d Vb;
+    sim::MatrixX3i Fb;
+    sim::MakeIcosphere(2, ball_r, Eigen::Vector3d(0, 0, z_top - 0.04 - ball_r), &Vb, &Fb);
+    AppendMesh(Vb, Fb, &V, &F);
     regions.push_back(RigidRegion("mediastinum", scene.Mesh("mediastinum", V, F), 0.5, true));
     for (int v : apex_ring)
       links.push_back(Link("tendon_" + std::to_string(v), "diaphragm", v, "mediastinum",
@@ -282,15 +301,27 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   });
   std::vector<std::string> lung_follows = rib_region;
   lung_follows.push_back("diaphragm");
+  lung_follows.push_back("mediastinum");
   regions.push_back(LayerRegion("lungs", scene.Mesh("lungs", Vl, Fl), lung_follows));
   Eigen::MatrixX3d Vs;
   sim::MatrixX3i Fs;
   MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
-    MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, z_low, cage, 0.5 * rib_w + 0.004, edge_m, &Vs, &Fs);
+    MakeSkinSurface(a_d, b_d, 0.0, abd_depth, z_top, 0.0, cage, 0.5 * rib_w + 0.004, edge_m, &Vs, &Fs);
     return MeanEdgeLength(Vs, Fs);
   });
+  // No blend from the abdomen to the cage above the rim (blend 0): the lower
+  // ribs slope down anteriorly to just above the rim, and a skin blended
+  // over the lowest rib's height passed through them there (issue 8 item 4:
+  // those skin nodes, inside a rib, could not be bound).
   std::vector<std::string> skin_follows = rib_region;
   skin_follows.push_back("sternum");
+  // The diaphragm too: its surface just above the rim continues the
+  // abdomen's, so the skin between the abdomen's top and the lowest ribs has
+  // a surface beneath it (issue 8 item 4).
+  skin_follows.push_back("diaphragm");
+  // And the spine, beneath the skin of the back between the ribs' posterior
+  // ends.
+  skin_follows.push_back("spine");
   skin_follows.push_back("abdomen");
   regions.push_back(LayerRegion("skin", scene.Mesh("skin", Vs, Fs), skin_follows));
 

@@ -3,6 +3,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -79,6 +81,43 @@ bool NormalFoot(const Eigen::Vector3d& p, const SurfaceSearch& s, const Matrix3X
   return false;
 }
 
+// With measured offsets, PlaceLayer at rest must put every node back where
+// it is: a node whose smooth normal line meets no followed point (nothing
+// lies beneath it, e.g. skin above the top of what it follows) would be
+// moved to the closest point's normal, away from its mesh position. That is
+// an error naming the node (the layer's geometry or its followed regions
+// must change), not a silent fallback. Tolerance: 1e-9 of the followed
+// surface's size.
+void CheckRestPositions(const Matrix3X<double>& x, const LayerBinding& b) {
+  Matrix3X<double> placed = x;
+  PlaceLayer(x, b, b.nodes, &placed);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Index e : b.followed_vertices) {
+    lo = lo.cwiseMin(x.col(e));
+    hi = hi.cwiseMax(x.col(e));
+  }
+  const double tolerance_m = 1e-9 * (hi - lo).norm();
+  size_t bad = 0, first = 0;
+  double worst = 0;
+  for (size_t i = 0; i < b.size(); ++i) {
+    const double d = (placed.col(b.nodes[i]) - x.col(b.nodes[i])).norm();
+    if (!(d <= tolerance_m)) {
+      if (bad++ == 0) first = i;
+      worst = std::max(worst, d);
+    }
+  }
+  if (bad == 0) return;
+  const Eigen::Vector3d p = x.col(b.nodes[first]);
+  char where[160];
+  std::snprintf(where, sizeof where, "(%.4g, %.4g, %.4g) m", p.x(), p.y(), p.z());
+  throw std::invalid_argument(
+      "layer node " + std::to_string(first) + " (element " + std::to_string(b.nodes[first]) + ") at " + where +
+      " cannot be bound at its rest position: no point of the followed surface has a normal through it, so it "
+      "would be placed " + std::to_string(1e3 * (placed.col(b.nodes[first]) - p).norm()) + " mm away (" +
+      std::to_string(bad) + " such nodes, up to " + std::to_string(1e3 * worst) +
+      " mm); follow a region that lies beneath it, or move it");
+}
+
 }  // namespace
 
 LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& layer_nodes, const Triangles& followed,
@@ -106,6 +145,56 @@ LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& laye
   LayerScratch<double> normals;
   FollowedVertexNormals(x, b, &normals);
 
+  // The followed surface's connected components, each with its own search:
+  // a node that its closest point cannot hold (beside an edge of one part,
+  // e.g. skin between the ends of two ribs) may lie on the normal of
+  // another part (the diaphragm beneath), which a walk from the closest
+  // point never reaches. Built only when such a node turns up.
+  struct Component {
+    std::vector<Eigen::Index> rows;  // rows of `followed`
+    SurfaceSearch search;
+    Matrix3X<double> normal;  // vertex normals, columns as search.vertices()
+  };
+  std::vector<Component> components;
+  auto build_components = [&] {
+    const int nv = static_cast<int>(b.followed_vertices.size());
+    std::vector<int> parent(nv);
+    for (int v = 0; v < nv; ++v) parent[v] = v;
+    auto find = [&](int v) {
+      while (parent[v] != v) v = parent[v] = parent[parent[v]];
+      return v;
+    };
+    for (Eigen::Index f = 0; f < b.followed_local.rows(); ++f)
+      for (int k = 1; k < 3; ++k) parent[find(b.followed_local(f, k))] = find(b.followed_local(f, 0));
+    std::vector<int> id(nv, -1);
+    for (Eigen::Index f = 0; f < b.followed_local.rows(); ++f) {
+      int& c = id[find(b.followed_local(f, 0))];
+      if (c < 0) {
+        c = static_cast<int>(components.size());
+        components.emplace_back();
+      }
+      components[c].rows.push_back(f);
+    }
+    for (Component& c : components) {
+      Triangles t(static_cast<Eigen::Index>(c.rows.size()), 3);
+      for (size_t r = 0; r < c.rows.size(); ++r) t.row(static_cast<Eigen::Index>(r)) = followed.row(c.rows[r]);
+      c.search.Build(x, t);
+      c.normal.resize(3, static_cast<Eigen::Index>(c.search.vertices().size()));
+      for (size_t v = 0; v < c.search.vertices().size(); ++v) {
+        const auto it = std::lower_bound(b.followed_vertices.begin(), b.followed_vertices.end(), c.search.vertices()[v]);
+        c.normal.col(static_cast<Eigen::Index>(v)) = normals.vertex_normal.col(it - b.followed_vertices.begin());
+      }
+    }
+  };
+  auto holds = [&](const Eigen::Vector3d& p, const Foot& foot) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), nrm = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      c += foot.barycentric(k) * x.col(followed(foot.face, k));
+      nrm += foot.barycentric(k) * normals.vertex_normal.col(b.followed_local(foot.face, k));
+    }
+    return (c + foot.offset_m * nrm.normalized() - p).norm() <= 1e-12 * (1 + std::abs(foot.offset_m));
+  };
+
   const size_t n = layer_nodes.size();
   b.nodes = layer_nodes;
   b.corners.resize(n);
@@ -126,8 +215,27 @@ LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& laye
     // Keep the normal foot only when it is the same side and a comparable
     // distance (else the normal line met a remote part of the surface).
     if (dist != 0 && NormalFoot(p, search, normals.vertex_normal, f, dist, &smooth) &&
-        (smooth.offset_m > 0) == (dist > 0) && std::abs(smooth.offset_m) <= 2 * std::abs(dist))
-      foot = smooth;
+        (smooth.offset_m > 0) == (dist > 0)) {
+      // A normal foot much farther than the closest point is taken only when
+      // the closest point cannot hold the node where it is (its normal line
+      // misses the node: the node sits beside an edge of what it follows).
+      if (std::abs(smooth.offset_m) <= 2 * std::abs(dist) || (!offset_m && !holds(p, foot))) foot = smooth;
+    }
+    if (!offset_m && dist != 0 && !holds(p, foot)) {
+      // The nearest normal foot on any part of the followed surface.
+      if (components.empty()) build_components();
+      double best = std::numeric_limits<double>::infinity();
+      for (const Component& c : components) {
+        ClosestFeature cf;
+        const double cd = c.search.SignedDistance(p, &cf);
+        Foot cand;
+        if (cd == 0 || !NormalFoot(p, c.search, c.normal, cf, cd, &cand) || !(std::abs(cand.offset_m) < best))
+          continue;
+        best = std::abs(cand.offset_m);
+        cand.face = static_cast<int32_t>(c.rows[static_cast<size_t>(cand.face)]);
+        foot = cand;
+      }
+    }
     b.triangle[i] = foot.face;
     for (int k = 0; k < 3; ++k) {
       b.corners[i][k] = followed(foot.face, k);
@@ -137,6 +245,7 @@ LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& laye
     b.rest_distance_m[i] = dist;
     b.offset_m[i] = offset_m ? *offset_m : foot.offset_m;
   }
+  if (!offset_m) CheckRestPositions(x, b);
   std::vector<uint8_t> used(b.followed_vertices.size(), 0), face_used(static_cast<size_t>(followed.rows()), 0);
   for (const auto& cl : b.corner_local)
     for (int32_t v : cl) used[static_cast<size_t>(v)] = 1;

@@ -18,6 +18,7 @@
 #include "respira/phantoms/rbc.h"
 #include "respira/phantoms/sphere.h"
 #include "respira/phantoms/trunk.h"
+#include "respira/sim/geometry.h"
 
 namespace respira::phantoms {
 namespace {
@@ -147,6 +148,43 @@ TEST_F(PhantomsTest, TrunkAnatomyNamesItsPartsAndLandmarks) {
   ASSERT_FALSE(a.diaphragm_rim.empty());
   for (int v : a.diaphragm_rim) EXPECT_NEAR(dome.V(v, 2), 0.0, 1e-6);
   EXPECT_THROW(a.Landmark("navel"), std::out_of_range);
+}
+
+// Issue 8 item 4: at t = 0 every layer node of the trunk lies at its mesh
+// position (bound, not moved to a closest point), so the lung volume is that
+// of lungs.ply and no triangle collapses. Default trunk and a coarse one.
+TEST_F(PhantomsTest, TrunkLayersStartAtTheirMeshes) {
+  for (double edge_m : {0.01, 0.02}) {
+    TrunkOptions options;
+    options.mean_edge_m = edge_m;
+    if (edge_m > 0.01) options.ribs = 5;
+    const TrunkPhantom trunk = MakeTrunkPhantom(options);
+    const data_io::Scene scene = trunk.scene.Load();
+    const sim::Model<double>& m = scene.model;
+    for (const std::string& name : {trunk.anatomy.lungs, trunk.anatomy.skin}) {
+      const int r = m.FindRegion(name);
+      ASSERT_GE(r, 0) << name;
+      const data_io::Mesh& mesh = trunk.scene.Mesh(name);
+      const auto& elements = m.regions[r].elements;
+      ASSERT_EQ(static_cast<Eigen::Index>(elements.size()), mesh.V.rows()) << name;
+      Eigen::MatrixX3d X(mesh.V.rows(), 3);
+      double worst = 0;
+      for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) {
+        X.row(i) = m.x.col(elements[i]).transpose();
+        worst = std::max(worst, (X.row(i) - mesh.V.row(i)).norm());
+      }
+      EXPECT_LT(worst, 1e-6) << name << " at " << edge_m << " m";
+      const double v0 = sim::MeshVolume(X, mesh.F), v_mesh = sim::MeshVolume(mesh.V, mesh.F);
+      if (name == trunk.anatomy.lungs) EXPECT_NEAR(v0 / v_mesh, 1.0, 1e-9) << edge_m;
+      double smallest = 1e300;
+      for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+        const Eigen::Vector3d a = X.row(mesh.F(f, 0)), b = X.row(mesh.F(f, 1)), c = X.row(mesh.F(f, 2));
+        smallest = std::min(smallest, 0.5 * (b - a).cross(c - a).norm());
+      }
+      // No zero-area triangle: the smallest is a sizeable fraction of edge^2.
+      EXPECT_GT(smallest, 0.01 * edge_m * edge_m) << name << " at " << edge_m << " m";
+    }
+  }
 }
 
 // Issue 8 item 6: the sphere is written in metres like the other phantoms.

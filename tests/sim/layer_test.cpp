@@ -235,6 +235,35 @@ TEST(LayerBind, RejectsBadInput) {
   EXPECT_THROW(PlaceLayer(s.x, b, std::vector<Index>{s.nv}, &y), std::invalid_argument);
 }
 
+// Issue 8 item 4: a node that no followed point's smooth normal reaches (here
+// beside a flat square, beyond its edge) cannot keep its rest position; with
+// measured offsets that is an error naming the node, not a silent move to
+// the closest point's normal. With a given offset the node is placed at that
+// offset by definition, so the same node is accepted.
+TEST(LayerBind, NodeBesideTheFollowedSurfaceIsAnError) {
+  Matrix3X<double> x(3, 6);
+  x.col(0) << 0, 0, 0;
+  x.col(1) << 0.1, 0, 0;
+  x.col(2) << 0.1, 0.1, 0;
+  x.col(3) << 0, 0.1, 0;
+  x.col(4) << 0.05, 0.05, 0.01;  // above the square: bound exactly
+  x.col(5) << 0.2, 0.05, 0.01;   // 0.1 m beyond the edge x = 0.1
+  Triangles followed(2, 3);
+  followed << 0, 1, 2, 0, 2, 3;
+  const LayerBinding above = BindLayer(x, {4}, followed, std::nullopt);
+  Matrix3X<double> y = x;
+  PlaceLayer(x, above, {4}, &y);
+  EXPECT_LT((y.col(4) - x.col(4)).norm(), 1e-15);
+  try {
+    BindLayer(x, {4, 5}, followed, std::nullopt);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("layer node 1 (element 5)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("1 such nodes"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(BindLayer(x, {4, 5}, followed, 0.01));
+}
+
 TEST(LayerPlace, DeterministicAcrossThreads) {
   Scene s = SphereScene(0.05, -0.005, 4);  // 2562 nodes: above min_items
   const LayerBinding b = BindLayer(s.x, s.layer, s.followed, -0.005);

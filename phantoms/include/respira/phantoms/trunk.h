@@ -14,7 +14,7 @@
 //    vertices tied by elastic links to the nearest rib, contracting along
 //    rim-to-apex fibres (rims: the dome's boundary and the ring within 0.2 of
 //    the apex in normalised radius) with a periodic activation; the apex
-//    ring hangs by soft links from a fixed "mediastinum" box (the central
+//    ring hangs by soft links from a fixed "mediastinum" column (the central
 //    tendon's attachment to the pericardium), which gives the dome's centre
 //    its recoil: the ring-based shape memory alone hardly resists a
 //    flattened dome (without these links the apex stayed 4.7 mm, 22% of its
@@ -24,12 +24,12 @@
 //    wall held by LAFs towards its rest shape; compartment
 //    "abdomen_compartment" = diaphragm + abdomen, incompressible;
 //  - layers: "lungs" (a closed surface above the dome inside the ribs,
-//    following the ribs and the diaphragm, each node at its rest distance;
-//    lungs.volume_m3 is the lung volume) and "skin" (open at the neck,
-//    following the ribs, the sternum and the abdomen). A few layer nodes far
-//    from any followed surface (the lung apex, the skin over the sternum's
-//    top) fall back to the closest point when bound and are not placed
-//    exactly at their mesh position.
+//    following the ribs, the diaphragm and the mediastinum, whose column
+//    lies beneath the lung apex; lungs.volume_m3 is the lung volume) and
+//    "skin" (open at the neck, following the ribs, the sternum, which
+//    reaches above the skin's top at the front, and the abdomen). Every
+//    layer node is bound at its rest distance and starts exactly at its mesh
+//    position (sim::BindLayer refuses a node it cannot bind so).
 //  - meshes: rings of near-equilateral triangles with a mean edge at most
 //    mean_edge_m (MakeMappedSphereRings and MakeSkinSurface).
 // Posture: none by default. Under gravity (supine, upright) the rest shape

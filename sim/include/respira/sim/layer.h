@@ -61,17 +61,22 @@ struct LayerBinding {
 // normal line (n above) passes through the node, found by Newton from the
 // closest point (SurfaceSearch, a BVH: O(log #F) per node) and walking across
 // edges; where that fails or lands on another side or more than twice as far
-// as the closest point, the closest point itself. So PlaceLayer at rest puts
-// every node back where it is (to ~1e-14 relative) when offsets are measured.
+// as the closest point, the closest point itself.
 // offset_m given: every node's offset is that value (the layer is re-placed
 // at that distance by PlaceLayer, e.g. -0.005 for lungs 5 mm inside the
 // ribs). Not given: each node keeps its measured signed distance along the
 // smooth normal (rest_distance_m holds the true signed distance to the
 // surface; the sign is the closest feature's pseudo-normal side, see
-// contact.h; the two agree in sign and differ by the normal's tilt).
+// contact.h; the two agree in sign and differ by the normal's tilt), and
+// PlaceLayer at rest must put every node back where it is: a node that only
+// the closest-point fallback binds (nothing of the followed surface lies
+// beneath it along a normal) would move, so it is an error naming the node
+// (tolerance 1e-9 of the followed surface's size; measured ~1e-14 relative).
 // Throws std::invalid_argument on an empty followed surface, an index out of
-// range, a non-finite offset, or a layer node that is also a followed vertex
-// (it would follow itself).
+// range, a non-finite offset, a layer node that is also a followed vertex
+// (it would follow itself), or, with measured offsets, a node that cannot be
+// bound at its rest position ("layer node i (element e) at (x, y, z) m ...",
+// i the index into layer_nodes, with the count of such nodes).
 LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& layer_nodes, const Triangles& followed,
                        std::optional<double> offset_m);
 
