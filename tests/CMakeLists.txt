@@ -36,3 +36,4 @@ respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira:
 if(TARGET respira_apps_tests AND TARGET respira)
   add_dependencies(respira_apps_tests respira)
 endif()
+add_subdirectory(install)
