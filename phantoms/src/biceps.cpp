@@ -165,7 +165,7 @@ PhantomScene MakeBicepsPhantom(const BicepsOptions& a) {
   // 2.6 mm) at t = 1.44 s, as the forearm came back down, and 7e-5 s at
   // 1.53 s, before the fascia links were added (the falling belly); with
   // them 1e-4 s completes too, so this leaves a margin of 2.
-  scene.Progress(0.4, "time step");
+  scene.Progress(0.4, "loading the scene for its critical time step");
   const double time_step_s = a.time_step_s > 0 ? a.time_step_s : NiceFloor(0.5 * scene.StableTimeStep(s));
   char summary[200];
   std::snprintf(summary, sizeof summary,

@@ -156,7 +156,7 @@ PhantomScene MakeComplexObjectPhantom(const ComplexObjectOptions& a) {
                               })}};
   // The critical step at rest does not see the contraction LAFs (a(0) = 0):
   // take a quarter of it (StableTimeStep already halves it).
-  scene.Progress(0.4, "time step");
+  scene.Progress(0.4, "loading the scene for its critical time step");
   const double time_step_s = a.time_step_s > 0 ? a.time_step_s : NiceFloor(0.5 * scene.StableTimeStep(s));
   std::ostringstream summary;
   summary << "complex-object: muscle " << Vp[0].rows() << " nodes, bone " << Vp[1].rows() << ", tissue "

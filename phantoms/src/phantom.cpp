@@ -256,7 +256,7 @@ double SceneAssembler::StableTimeStep(const Json& scene) const {
 }
 
 PhantomScene SceneAssembler::Finish(Json scene, double time_step_s, std::string summary) {
-  Progress(0.6, "time step");
+  Progress(0.6, "loading the scene for its critical time step");
   if (!(time_step_s > 0)) time_step_s = StableTimeStep(scene);
   Json& sim = scene["simulation"];
   sim["time_step_s"] = time_step_s;

@@ -44,7 +44,7 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
   sim::MatrixX3i F;
   MakeEvansFungCell(sim::IcosphereSubdivisionsForNodes(a.nodes), a.diameter_m, &V, &F);
   const Json mesh = scene.Mesh("cell", V, F);
-  scene.Progress(0.3, "scene");
+  scene.Progress(0.3, "building the scene");
 
   const double R = 0.5 * a.diameter_m;
   const double patch_radius_m = 1e-6;
@@ -82,7 +82,7 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
                                            TrackNearest("x_minus", "cell", Eigen::Vector3d(-R, 0, 0)),
                                            TrackNearest("y_plus", "cell", Eigen::Vector3d(0, R, 0)),
                                            TrackNearest("y_minus", "cell", Eigen::Vector3d(0, -R, 0))})}};
-  scene.Progress(0.4, "time step");
+  scene.Progress(0.4, "loading the scene for its critical time step");
   const double time_step_s = a.time_step_s > 0 ? a.time_step_s : scene.StableTimeStep(s);
   std::ostringstream description;
   description << "respira phantom rbc: Evans-Fung biconcave red blood cell, " << a.diameter_m << " m across, "

@@ -38,7 +38,7 @@ PhantomScene MakeSpherePhantom(const SphereOptions& a) {
   sim::MakeIcosphere(sim::IcosphereSubdivisionsForNodes(a.nodes), a.radius_m, Eigen::Vector3d::Zero(), &V,
                      &F);
   const Json mesh = scene.Mesh("sphere", V, F);
-  scene.Progress(0.3, "scene");
+  scene.Progress(0.3, "building the scene");
 
   const double R = a.radius_m;
   const double push_N = a.push_N != 0.0 ? a.push_N : 0.2 * 642.0 / a.nodes;

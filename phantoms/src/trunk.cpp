@@ -371,7 +371,7 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   // meshes have no short edges), or the critical step at rest if that is
   // smaller (twice StableTimeStep, which lumps the stiff costal links onto
   // the light rib nodes although they move as rigid bodies).
-  scene.Progress(0.4, "time step");
+  scene.Progress(0.4, "loading the scene for its critical time step");
   double time_step_s = a.time_step_s;
   if (!(time_step_s > 0)) time_step_s = std::min(1e-3, 2 * scene.StableTimeStep(s));
   sim::MatrixX3i Fc(Fd.rows() + Fa.rows(), 3);

@@ -3,8 +3,8 @@
 #include "commands/phantom/phantom.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
-#include <memory>
 #include <string>
 
 #include "progress.h"
@@ -23,13 +23,16 @@ phantoms::Posture PostureOption(const std::string& text) {
 
 phantoms::ProgressCallback TerminalProgress(const std::string& label) {
   if (!Progress::StderrIsTerminal()) return {};
-  auto progress = std::make_shared<Progress>(100, label, true);
-  return [progress](double fraction, const std::string& stage) {
-    const auto done = static_cast<int64_t>(std::clamp(fraction, 0.0, 1.0) * 100);
-    if (done >= 100)
-      progress->Finish(done, stage);
-    else
-      progress->Update(done, stage);
+  // One line redrawn at every stage, with the time spent so far. (Not
+  // apps::Progress: its rate limit would hide a stage that follows another
+  // within 0.1 s, and its estimate of the time left assumes even work, which
+  // the stages are not: loading a 655k-node scene is most of 40 s.)
+  const auto start = std::chrono::steady_clock::now();
+  return [label, start](double fraction, const std::string& stage) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::fprintf(stderr, "\r%s: %3.0f%% %s (%.0f s)\033[K%s", label.c_str(),
+                 100 * std::clamp(fraction, 0.0, 1.0), stage.c_str(), elapsed, fraction >= 1 ? "\n" : "");
+    std::fflush(stderr);
   };
 }
 
