@@ -110,12 +110,14 @@ void CheckRestPositions(const Matrix3X<double>& x, const LayerBinding& b) {
   const Eigen::Vector3d p = x.col(b.nodes[first]);
   char where[160];
   std::snprintf(where, sizeof where, "(%.4g, %.4g, %.4g) m", p.x(), p.y(), p.z());
-  throw std::invalid_argument(
-      "layer node " + std::to_string(first) + " (element " + std::to_string(b.nodes[first]) + ") at " + where +
-      " cannot be bound at its rest position: no point of the followed surface has a normal through it, so it "
-      "would be placed " + std::to_string(1e3 * (placed.col(b.nodes[first]) - p).norm()) + " mm away (" +
-      std::to_string(bad) + " such nodes, up to " + std::to_string(1e3 * worst) +
-      " mm); follow a region that lies beneath it, or move it");
+  throw std::invalid_argument("layer node " + std::to_string(first) + " (element " +
+                              std::to_string(b.nodes[first]) + ") at " + where +
+                              " cannot be bound at its rest position: no point of the followed surface has a "
+                              "normal through it, so it "
+                              "would be placed " +
+                              std::to_string(1e3 * (placed.col(b.nodes[first]) - p).norm()) + " mm away (" +
+                              std::to_string(bad) + " such nodes, up to " + std::to_string(1e3 * worst) +
+                              " mm); follow a region that lies beneath it, or move it");
 }
 
 }  // namespace
@@ -177,12 +179,15 @@ LayerBinding BindLayer(const Matrix3X<double>& x, const std::vector<Index>& laye
     }
     for (Component& c : components) {
       Triangles t(static_cast<Eigen::Index>(c.rows.size()), 3);
-      for (size_t r = 0; r < c.rows.size(); ++r) t.row(static_cast<Eigen::Index>(r)) = followed.row(c.rows[r]);
+      for (size_t r = 0; r < c.rows.size(); ++r)
+        t.row(static_cast<Eigen::Index>(r)) = followed.row(c.rows[r]);
       c.search.Build(x, t);
       c.normal.resize(3, static_cast<Eigen::Index>(c.search.vertices().size()));
       for (size_t v = 0; v < c.search.vertices().size(); ++v) {
-        const auto it = std::lower_bound(b.followed_vertices.begin(), b.followed_vertices.end(), c.search.vertices()[v]);
-        c.normal.col(static_cast<Eigen::Index>(v)) = normals.vertex_normal.col(it - b.followed_vertices.begin());
+        const auto it =
+            std::lower_bound(b.followed_vertices.begin(), b.followed_vertices.end(), c.search.vertices()[v]);
+        c.normal.col(static_cast<Eigen::Index>(v)) =
+            normals.vertex_normal.col(it - b.followed_vertices.begin());
       }
     }
   };
