@@ -19,3 +19,15 @@ foreach(_b ${_benches})
   endif()
   respira_warnings(${_n})
 endforeach()
+
+# calibration_bench: the twin trunk fit (exact vs central vs forward
+# derivatives); writes its trunk with the respira program.
+if(TARGET calibration_bench)
+  target_link_libraries(calibration_bench PRIVATE respira::calibration nlohmann_json::nlohmann_json)
+  if(TARGET respira)
+    add_dependencies(calibration_bench respira)
+    target_compile_definitions(calibration_bench PRIVATE RESPIRA_CLI="$<TARGET_FILE:respira>")
+  else()
+    set_target_properties(calibration_bench PROPERTIES EXCLUDE_FROM_ALL ON)
+  endif()
+endif()

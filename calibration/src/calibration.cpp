@@ -407,10 +407,10 @@ void Calibration::Impl::ChooseTimeStep() {
         plan.record[std::min(steps, k + 1)] = 1;
       }
     } else {
-      // The last cycle (the whole run without a period), about 400 points.
+      // The last cycle (the whole run without a period), at most 2000 points.
       const int64_t window =
           period_s > 0 ? std::min<int64_t>(steps, static_cast<int64_t>(std::llround(period_s / h))) : steps;
-      const int64_t stride = std::max<int64_t>(1, window / 400);
+      const int64_t stride = std::max<int64_t>(1, window / 2000);
       for (int64_t k = steps - window; k < steps; k += stride) {
         it.loop_steps.push_back(k);
         plan.record[k] = 1;
@@ -690,14 +690,19 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   // per resample of whole cycles of every monitor item.
   std::vector<int> block_of_row(m, -1);
   int blocks = 0;
-  if (I.period_s > 0) {
+  // Whole cycles after the data's origin; samples past the last whole cycle
+  // join it.
+  const int cycles = I.period_s > 0 ? static_cast<int>(std::floor(
+                                          (I.config.duration_s - I.data_origin_s) / I.period_s + 1e-9))
+                                    : 0;
+  if (cycles >= 2) {
+    blocks = cycles;
     for (size_t k = 0; k < I.plan.items.size(); ++k) {
       const ResidualPlan& it = I.plan.items[k];
       if (it.kind != DataKind::kMonitor) continue;
       for (int i = 0; i < it.size(); ++i) {
         const int b = static_cast<int>(std::floor((it.sim_time_s[i] - I.data_origin_s) / I.period_s + 1e-9));
-        block_of_row[I.item_offset[k] + i] = std::max(0, b);
-        blocks = std::max(blocks, std::max(0, b) + 1);
+        block_of_row[I.item_offset[k] + i] = std::clamp(b, 0, cycles - 1);
       }
     }
   }

@@ -222,12 +222,66 @@ TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDiffere
   ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2}, 1e-4);
 }
 
+TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
+  // The measured loop is the simulated pressure-volume loop of the trunk's
+  // breath at the truth, sampled every 3rd step: every residual is 0 there;
+  // elsewhere the exact derivatives of the distances match central
+  // differences to 1e-4 at 75% of the points at least (measured: 87%; the distance to a
+  // thin loop has kinks where the closest branch switches, which differences
+  // may straddle).
+  const std::string dir = TestDir("trunk_loop");
+  const double duration = 1.0;
+  const std::vector<Param> params = {TrunkParams(kTruth)[0], TrunkParams(kTruth)[2]};
+  const std::vector<std::string> columns = {"abdomen_compartment.pressure_Pa", "lungs.volume_m3"};
+  double dt = 0;
+  {
+    Calibration probe(Config(dir, ConfigJson(TrunkScene(), duration, params,
+                                             ZeroData(dir, columns, {0.0, duration}, {1.0, 1.0}))));
+    dt = probe.time_step_s();
+  }
+  const int steps = static_cast<int>(std::lround(duration / dt));
+  std::vector<double> t;
+  for (int i = 0; i < steps; i += 3) t.push_back(i * dt);
+  Eigen::VectorXd r;
+  {
+    Calibration curves(Config(dir, ConfigJson(TrunkScene(), duration, params, ZeroData(dir, columns, t, {1.0, 1.0}))));
+    ASSERT_TRUE(curves.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r, nullptr));
+  }
+  const size_t n = t.size();
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << columns[0] << "," << columns[1] << "\n";
+  for (size_t i = 0; i < n; ++i) csv << r(i) << "," << r(n + i) << "\n";
+  WriteText(dir + "/loop.csv", csv.str());
+  const Json data = Json::array({{{"kind", "loop"}, {"file", "loop.csv"}, {"x", columns[0]}, {"y", columns[1]},
+                                  {"sigma_x", 1.0}, {"sigma_y", 2e-5}}});
+  Calibration fit(Config(dir, ConfigJson(TrunkScene(), duration, params, data)));
+  Eigen::VectorXd r0;
+  ASSERT_TRUE(fit.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r0, nullptr));
+  Eigen::Index worst = 0;
+  const double max0 = r0.cwiseAbs().maxCoeff(&worst);
+  EXPECT_LT(max0, 1e-6) << "measured points on the simulated curve; worst point " << worst << " of " << r0.size()
+                        << " at t = " << t[worst] << " s";
+  Eigen::VectorXd re, rc;
+  Eigen::MatrixXd J, Jc;
+  ASSERT_TRUE(fit.Residuals({240, 1.3}, Derivatives::kExact, &re, &J));
+  ASSERT_TRUE(fit.Residuals({240, 1.3}, Derivatives::kCentral, &rc, &Jc));
+  EXPECT_GT(re.norm(), 1.0) << "away from the truth the loop is off";
+  for (int j = 0; j < 2; ++j) {
+    const double scale = Jc.col(j).cwiseAbs().maxCoeff();
+    int agree = 0;
+    for (Eigen::Index i = 0; i < J.rows(); ++i) agree += std::abs(J(i, j) - Jc(i, j)) <= 1e-4 * scale;
+    EXPECT_GE(agree, 0.75 * J.rows()) << "parameter " << j << ": exact and central agree on " << agree << " of "
+                                     << J.rows() << " points";
+  }
+}
+
 // Writes the twin's curves (the simulation at kTruth) with noise of
 // `noise` x each curve's range, and returns the configuration.
 CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::string>& columns, double noise,
-                             const std::vector<double>& start, std::vector<double>* sigma_out = nullptr) {
+                             const std::vector<double>& start, const std::vector<Param>& extra = {}) {
   const double duration = 1.0;
-  const std::vector<double> t = Times(0.0, duration, 51);
+  const std::vector<double> t = Times(0.0, duration, 101);
   const std::vector<double> unit_sigma(columns.size(), 1.0);
   Eigen::VectorXd r;
   {
@@ -251,8 +305,9 @@ CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::stri
     WriteText(dir + "/" + f, CurveCsv(columns[k], t, y));
     data.push_back({{"kind", "monitor"}, {"file", f}, {"columns", {{columns[k], 1}}}, {"sigma", s}});
   }
-  if (sigma_out) *sigma_out = sigma;
-  Json c = ConfigJson(TrunkScene(), duration, TrunkParams(start), data);
+  std::vector<Param> params = TrunkParams(start);
+  params.insert(params.end(), extra.begin(), extra.end());
+  Json c = ConfigJson(TrunkScene(), duration, params, data);
   c["solver"] = {{"max_iterations", 25}};
   return Config(dir, c);
 }
@@ -272,7 +327,10 @@ TEST(Calibration, TwinTrunkNoiseFreeRecoversWithinOnePercent) {
 
 TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTheTruth) {
   const std::string dir = TestDir("twin_noisy");
-  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.02, kStart));
+  // The lung volume, the abdominal pressure and one skin point, each with
+  // Gaussian noise of 2% of its range.
+  Calibration fit(
+      TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "abdomen_front.y_m"}, 0.02, kStart));
   const CalibrationSummary s = fit.Solve();
   std::cout << s.FullReport();
   EXPECT_TRUE(s.converged) << s.message;
@@ -289,23 +347,28 @@ TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTh
 }
 
 TEST(Calibration, TwinTrunkVolumeAloneFlagsWhatItCannotIdentify) {
+  // The lung volume alone, with a fifth parameter it cannot see (the mass of
+  // the fixed spine): the four trunk parameters get intervals that cover the
+  // truth, wider than with the pressure too; the spine mass is flagged, with
+  // no interval.
   const std::string dir = TestDir("twin_volume");
-  Calibration fit(TwinConfig(dir, {"lungs.volume_m3"}, 0.02, kStart));
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3"}, 0.02, kStart,
+                             {{"spine_mass", "/regions/name=spine/mass_kg", "", 1.0, 0.5, 2.0}}));
   const CalibrationSummary s = fit.Solve();
   std::cout << s.FullReport();
-  int flagged = 0;
+  EXPECT_TRUE(s.converged) << s.message;
   for (size_t j = 0; j < kTruth.size(); ++j) {
     const ParameterResult& p = s.parameters[j];
-    if (!p.identifiable) {
-      ++flagged;
-      EXPECT_FALSE(std::isfinite(p.ci95_lo)) << p.name << ": no interval for an unidentifiable parameter";
-      EXPECT_FALSE(p.note.empty());
-    } else {
-      EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
-      EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
-    }
+    ASSERT_TRUE(p.identifiable) << p.name << ": " << p.note;
+    EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
+    EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
   }
-  EXPECT_GE(flagged, 1) << "one volume curve cannot determine four trunk parameters";
+  const ParameterResult& spine = s.parameters[4];
+  EXPECT_FALSE(spine.identifiable);
+  EXPECT_FALSE(std::isfinite(spine.ci95_lo)) << "no interval for an unidentifiable parameter";
+  EXPECT_NE(spine.note.find("null space"), std::string::npos) << spine.note;
+  EXPECT_NEAR(spine.value, 1.0, 1e-9) << "the data do not move it";
+  EXPECT_FALSE(s.covariance_ok);
   EXPECT_FALSE(s.IsSolutionUsable());
 }
 
