@@ -37,9 +37,14 @@ std::string Dir() {
     fs::remove_all(d);
     fs::create_directories(d);
     std::ostringstream cmd;
+    // The phantom's phases (1.5 s + 1.5 s of a 4 s breath) scaled to the period.
     cmd << "'" << RESPIRA_CLI << "' phantom trunk --duration-s " << g_duration_s << " --period-s " << g_period_s
+        << " --contraction-s " << 0.375 * g_period_s << " --relaxation-s " << 0.375 * g_period_s
         << (g_mean_edge.empty() ? "" : " --mean-edge-m " + g_mean_edge) << " --out '" << d.string() << "' >/dev/null";
-    if (std::system(cmd.str().c_str()) != 0) std::fprintf(stderr, "respira phantom trunk failed\n");
+    if (std::system(cmd.str().c_str()) != 0) {
+      std::fprintf(stderr, "respira phantom trunk failed: %s\n", cmd.str().c_str());
+      std::exit(1);
+    }
     return d.string();
   }();
   return dir;
