@@ -34,14 +34,14 @@ void WriteText(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-// The 20 mm trunk with a 1 s breath (0.4 s contraction, 0.4 s relaxation),
-// generated once by `respira phantom trunk`.
+// The 20 mm trunk breathing twice in 1 s (0.5 s breaths: 0.2 s contraction,
+// 0.2 s relaxation, 0.1 s rest), generated once by `respira phantom trunk`.
 const std::string& TrunkScene() {
   static const std::string path = [] {
     const std::string dir = TestDir("trunk");
     std::string out;
-    const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --period-s 1 --contraction-s 0.4 "
-                                                "--relaxation-s 0.4 --duration-s 1 --out '" + dir + "'",
+    const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --period-s 0.5 --contraction-s 0.2 "
+                                                "--relaxation-s 0.2 --duration-s 1 --out '" + dir + "'",
                                                 &out);
     EXPECT_EQ(rc, 0) << out;
     return dir + "/scene.json";
@@ -224,7 +224,7 @@ TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDiffere
 
 TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
   // The measured loop is the simulated pressure-volume loop of the trunk's
-  // breath at the truth, sampled every 3rd step: every residual is 0 there;
+  // last breath at the truth, sampled every 3rd step: every residual is 0 there;
   // elsewhere the exact derivatives of the distances match central
   // differences to 1e-4 at 75% of the points at least (measured: 87%; the distance to a
   // thin loop has kinks where the closest branch switches, which differences
@@ -241,7 +241,7 @@ TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
   }
   const int steps = static_cast<int>(std::lround(duration / dt));
   std::vector<double> t;
-  for (int i = 0; i < steps; i += 3) t.push_back(i * dt);
+  for (int i = steps / 2; i < steps; i += 3) t.push_back(i * dt);  // the last breath
   Eigen::VectorXd r;
   {
     Calibration curves(Config(dir, ConfigJson(TrunkScene(), duration, params, ZeroData(dir, columns, t, {1.0, 1.0}))));
@@ -337,6 +337,9 @@ TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTh
   // Noise of 2% of the range at sigma = that noise: the reduced chi-square is near 1.
   EXPECT_GT(s.reduced_chi_square, 0.6);
   EXPECT_LT(s.reduced_chi_square, 1.6);
+  // Two breaths: the block bootstrap over them is reported beside.
+  EXPECT_EQ(s.bootstrap_blocks, 2);
+  EXPECT_GT(s.bootstrap_resamples, 100);
   for (size_t j = 0; j < kTruth.size(); ++j) {
     const ParameterResult& p = s.parameters[j];
     EXPECT_NEAR(p.value / kTruth[j], 1.0, 0.05) << p.name;
@@ -370,6 +373,41 @@ TEST(Calibration, TwinTrunkVolumeAloneFlagsWhatItCannotIdentify) {
   EXPECT_NEAR(spine.value, 1.0, 1e-9) << "the data do not move it";
   EXPECT_FALSE(s.covariance_ok);
   EXPECT_FALSE(s.IsSolutionUsable());
+}
+
+TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
+  // The noise-free trunk twin through `respira calibrate`: exit 0 and the
+  // outputs; exit 4 when the iterations run out; exit 2 for a bad
+  // configuration.
+  const std::string dir = TestDir("cli");
+  const CalibrationConfig config =
+      TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.0, kStart);
+  std::string out;
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --out '" + dir + "/out'", &out), 0) << out;
+  EXPECT_NE(out.find("CONVERGENCE"), std::string::npos) << out;
+  std::ifstream in(dir + "/out/calibration.json");
+  const Json result = Json::parse(in);
+  EXPECT_EQ(result["termination_type"], "CONVERGENCE");
+  for (size_t j = 0; j < kTruth.size(); ++j)
+    EXPECT_NEAR(result["parameters"][j]["value"].get<double>() / kTruth[j], 1.0, 0.01) << j;
+  EXPECT_GT(result["forward_simulations"]["jet"].get<int>(), 0);
+  EXPECT_EQ(result["data"][0]["rows"].size(), 101u);
+  EXPECT_TRUE(fs::exists(dir + "/out/fitted_scene.json"));
+  EXPECT_TRUE(fs::exists(dir + "/out/run/summary.json"));
+  EXPECT_TRUE(fs::exists(dir + "/out/run/monitors.csv"));
+  out.clear();
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --max-iterations 1 --out '" + dir +
+                                             "/out1'",
+                                         &out),
+            4)
+      << out;
+  EXPECT_NE(out.find("did not converge"), std::string::npos) << out;
+  Json bad = Json::parse(std::ifstream(config.source));
+  bad["scene"] = dir + "/missing.json";
+  WriteText(dir + "/bad.json", bad.dump());
+  out.clear();
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + dir + "/bad.json' --out '" + dir + "/out2'", &out), 2) << out;
+  EXPECT_NE(out.find("missing.json"), std::string::npos) << out;
 }
 
 }  // namespace
