@@ -14,10 +14,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "respira/calibration/calibration.h"
 
@@ -27,7 +26,7 @@ namespace fs = std::filesystem;
 using respira::calibration::Derivatives;
 using Json = nlohmann::json;
 
-std::string g_mean_edge = "";     // empty: the phantom's default mesh
+std::string g_mean_edge = "";  // empty: the phantom's default mesh
 double g_duration_s = 4.0;
 double g_period_s = 4.0;
 
@@ -38,9 +37,10 @@ std::string Dir() {
     fs::create_directories(d);
     std::ostringstream cmd;
     // The phantom's phases (1.5 s + 1.5 s of a 4 s breath) scaled to the period.
-    cmd << "'" << RESPIRA_CLI << "' phantom trunk --duration-s " << g_duration_s << " --period-s " << g_period_s
-        << " --contraction-s " << 0.375 * g_period_s << " --relaxation-s " << 0.375 * g_period_s
-        << (g_mean_edge.empty() ? "" : " --mean-edge-m " + g_mean_edge) << " --out '" << d.string() << "' >/dev/null";
+    cmd << "'" << RESPIRA_CLI << "' phantom trunk --duration-s " << g_duration_s << " --period-s "
+        << g_period_s << " --contraction-s " << 0.375 * g_period_s << " --relaxation-s " << 0.375 * g_period_s
+        << (g_mean_edge.empty() ? "" : " --mean-edge-m " + g_mean_edge) << " --out '" << d.string()
+        << "' >/dev/null";
     if (std::system(cmd.str().c_str()) != 0) {
       std::fprintf(stderr, "respira phantom trunk failed: %s\n", cmd.str().c_str());
       std::exit(1);
@@ -52,12 +52,14 @@ std::string Dir() {
 
 Json Params(const double* start) {
   const char* names[] = {"diaphragm_k", "abdominal_wall_k", "damping", "abdomen_k"};
-  const char* ptrs[] = {"/regions/name=diaphragm/contraction/k_N_per_m", "/loads/name=abdominal_wall/total_k_N_per_m",
-                        "/regions/*/damping_N_s_per_m", "/regions/name=abdomen/k_elasticity_N_per_m"};
+  const char* ptrs[] = {"/regions/name=diaphragm/contraction/k_N_per_m",
+                        "/loads/name=abdominal_wall/total_k_N_per_m", "/regions/*/damping_N_s_per_m",
+                        "/regions/name=abdomen/k_elasticity_N_per_m"};
   const double lo[] = {60, 800, 0.25, 1}, hi[] = {400, 10000, 4, 20};
   Json ps = Json::array();
   for (int j = 0; j < 4; ++j) {
-    Json p = {{"name", names[j]}, {"pointers", {ptrs[j]}}, {"start", start[j]}, {"lower", lo[j]}, {"upper", hi[j]}};
+    Json p = {
+        {"name", names[j]}, {"pointers", {ptrs[j]}}, {"start", start[j]}, {"lower", lo[j]}, {"upper", hi[j]}};
     if (j == 2) p["mode"] = "factor";
     ps.push_back(p);
   }
@@ -68,10 +70,15 @@ const double kTruth[] = {200, 3000, 1, 5};
 const double kStart[] = {400, 1500, 2, 2.5};
 const char* kColumns[] = {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"};
 
-std::string WriteConfig(const std::string& dir, const Json& data, const double* start, const std::string& name) {
-  Json c = {{"format", "respira-calibration"}, {"version", 1}, {"scene", dir + "/scene.json"},
+std::string WriteConfig(const std::string& dir, const Json& data, const double* start,
+                        const std::string& name) {
+  Json c = {{"format", "respira-calibration"},
+            {"version", 1},
+            {"scene", dir + "/scene.json"},
             {"simulation", {{"duration_s", g_duration_s}, {"time_step_s", 0.001}}},
-            {"parameters", Params(start)}, {"data", data}, {"solver", {{"max_iterations", 30}}}};
+            {"parameters", Params(start)},
+            {"data", data},
+            {"solver", {{"max_iterations", 30}}}};
   const std::string path = dir + "/" + name;
   std::ofstream(path) << c.dump(1);
   return path;
@@ -87,8 +94,10 @@ std::string TwinConfig() {
       std::ofstream f(dir + "/zero_" + std::to_string(k) + ".csv");
       f << "time_s," << kColumns[k] << "\n";
       for (int i = 0; i < rows; ++i) f << g_duration_s * i / (rows - 1) << ",0\n";
-      zeros.push_back({{"kind", "monitor"}, {"file", "zero_" + std::to_string(k) + ".csv"},
-                       {"columns", {{kColumns[k], 1}}}, {"sigma", 1}});
+      zeros.push_back({{"kind", "monitor"},
+                       {"file", "zero_" + std::to_string(k) + ".csv"},
+                       {"columns", {{kColumns[k], 1}}},
+                       {"sigma", 1}});
     }
     respira::calibration::Calibration truth(
         respira::calibration::LoadCalibrationConfig(WriteConfig(dir, zeros, kTruth, "truth.json")));
@@ -101,8 +110,10 @@ std::string TwinConfig() {
       f.precision(17);
       f << "time_s," << kColumns[k] << "\n";
       for (int i = 0; i < rows; ++i) f << g_duration_s * i / (rows - 1) << "," << y(i) << "\n";
-      data.push_back({{"kind", "monitor"}, {"file", "twin_" + std::to_string(k) + ".csv"},
-                      {"columns", {{kColumns[k], 1}}}, {"sigma", 1e-3 * (y.maxCoeff() - y.minCoeff())}});
+      data.push_back({{"kind", "monitor"},
+                      {"file", "twin_" + std::to_string(k) + ".csv"},
+                      {"columns", {{kColumns[k], 1}}},
+                      {"sigma", 1e-3 * (y.maxCoeff() - y.minCoeff())}});
     }
     return WriteConfig(dir, data, kStart, "twin.json");
   }();
@@ -147,9 +158,12 @@ int main(int argc, char** argv) {
   int out = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--mean-edge-m" && i + 1 < argc) g_mean_edge = argv[++i];
-    else if (a == "--duration-s" && i + 1 < argc) g_duration_s = g_period_s = std::atof(argv[++i]);
-    else argv[out++] = argv[i];
+    if (a == "--mean-edge-m" && i + 1 < argc)
+      g_mean_edge = argv[++i];
+    else if (a == "--duration-s" && i + 1 < argc)
+      g_duration_s = g_period_s = std::atof(argv[++i]);
+    else
+      argv[out++] = argv[i];
   }
   argc = out;
   benchmark::Initialize(&argc, argv);

@@ -35,16 +35,17 @@ int RunCalibrate(const CalibrateArgs& a) {
   if (a.max_iterations >= 0) config.solver.max_iterations = a.max_iterations;
   if (a.threads > 0) config.solver.threads = a.threads;
   calibration::Calibration fit(config);
-  std::printf("calibration %s: %d parameter(s), %d residual(s), scene %s\n", a.config.c_str(), fit.num_parameters(),
-              fit.num_residuals(), config.scene_path.c_str());
-  std::printf("time step %.4g s for the whole fit (configured %.4g s, critical at the stiffest bounds %.4g s), "
-              "derivatives %s\n",
-              fit.time_step_s(), config.time_step_s, fit.critical_time_step_s(),
-              calibration::DerivativesToString(config.solver.derivatives));
+  std::printf("calibration %s: %d parameter(s), %d residual(s), scene %s\n", a.config.c_str(),
+              fit.num_parameters(), fit.num_residuals(), config.scene_path.c_str());
+  std::printf(
+      "time step %.4g s for the whole fit (configured %.4g s, critical at the stiffest bounds %.4g s), "
+      "derivatives %s\n",
+      fit.time_step_s(), config.time_step_s, fit.critical_time_step_s(),
+      calibration::DerivativesToString(config.solver.derivatives));
   std::fflush(stdout);
   const calibration::CalibrationSummary s = fit.Solve([](const calibration::IterationReport& it) {
-    std::printf("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost, it.step_norm,
-                it.trust_region_radius, it.successful ? "" : "(rejected)");
+    std::printf("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost,
+                it.step_norm, it.trust_region_radius, it.successful ? "" : "(rejected)");
     std::fflush(stdout);
   });
   std::filesystem::create_directories(a.out);
@@ -54,15 +55,18 @@ int RunCalibrate(const CalibrateArgs& a) {
   std::printf("%s", s.FullReport().c_str());
   std::printf("outputs in %s: calibration.json, fitted_scene.json, run/\n", a.out.c_str());
   if (!s.converged) {
-    std::fprintf(stderr, "respira: the fit did not converge (%s): %s\n", s.termination_type.c_str(), s.message.c_str());
+    std::fprintf(stderr, "respira: the fit did not converge (%s): %s\n", s.termination_type.c_str(),
+                 s.message.c_str());
     return 4;
   }
   if (!s.IsSolutionUsable()) {
-    std::fprintf(stderr, "respira: some parameters are not identifiable from these data (see calibration.json)\n");
+    std::fprintf(stderr,
+                 "respira: some parameters are not identifiable from these data (see calibration.json)\n");
     return 4;
   }
   if (!run_ok) {
-    std::fprintf(stderr, "respira: the fitted simulation stopped early (see %s/run/summary.json)\n", a.out.c_str());
+    std::fprintf(stderr, "respira: the fitted simulation stopped early (see %s/run/summary.json)\n",
+                 a.out.c_str());
     return 4;
   }
   return 0;
@@ -72,7 +76,8 @@ int RunCalibrate(const CalibrateArgs& a) {
 
 void AddCalibrateCommand(CLI::App& app, CommandRunner& run) {
   auto args = std::make_shared<CalibrateArgs>();
-  auto* cmd = app.add_subcommand("calibrate", "Fit scene parameters to measured curves (docs/CALIBRATION_FORMAT.md)");
+  auto* cmd =
+      app.add_subcommand("calibrate", "Fit scene parameters to measured curves (docs/CALIBRATION_FORMAT.md)");
   cmd->footer(
       "Writes DIR/calibration.json, DIR/fitted_scene.json and DIR/run/.\n"
       "Exit codes: 0 converged, every parameter identifiable; 2 bad input; 4 not converged or poor.");

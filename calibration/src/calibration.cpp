@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Dense>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -10,8 +11,6 @@
 #include <random>
 #include <set>
 #include <sstream>
-
-#include <Eigen/Dense>
 
 #include "forward_model.h"
 #include "jet_runner.h"
@@ -61,13 +60,13 @@ struct Calibration::Impl {
   std::vector<std::vector<std::string>> targets;  // concrete pointers per parameter
   std::vector<std::vector<double>> originals;     // the scene's numbers there
   ParameterMap map;
-  sim::Model<double> initial;                     // built once, at the start values
+  sim::Model<double> initial;  // built once, at the start values
   RunPlan plan;
-  std::vector<int> item_offset;                   // first residual of each item
+  std::vector<int> item_offset;  // first residual of each item
   int residuals = 0;
   double critical_time_step_s = 0.0;
-  double period_s = 0.0;                          // of the breathing cycle (0: none)
-  double data_origin_s = 0.0;                     // simulation time of the data's t = 0
+  double period_s = 0.0;       // of the breathing cycle (0: none)
+  double data_origin_s = 0.0;  // simulation time of the data's t = 0
   std::unique_ptr<JetRunner> jet;
 
   // counters
@@ -102,8 +101,9 @@ struct Calibration::Impl {
       return data_io::ParseScene(SceneAt(p).dump(), config.scene_path, scene_dir);
     } catch (const IoError& e) {
       const ParameterSpec& s = config.parameters[parameter];
-      throw IoError(config.source, s.pointer_field,
-                    "parameter '" + s.name + "' = " + Fmt(p[parameter]) + " makes the scene invalid: " + e.what());
+      throw IoError(
+          config.source, s.pointer_field,
+          "parameter '" + s.name + "' = " + Fmt(p[parameter]) + " makes the scene invalid: " + e.what());
     }
   }
 
@@ -134,7 +134,8 @@ struct Calibration::Impl {
     if (!ok) return false;
     std::vector<double> rr;
     if (simulated) simulated->clear();
-    for (const ResidualPlan& it : plan.items) ItemResiduals(it, *out, plan.options.time_step_s, &rr, simulated);
+    for (const ResidualPlan& it : plan.items)
+      ItemResiduals(it, *out, plan.options.time_step_s, &rr, simulated);
     *r = Eigen::Map<Eigen::VectorXd>(rr.data(), static_cast<Eigen::Index>(rr.size()));
     return true;
   }
@@ -196,8 +197,9 @@ void Calibration::Impl::ResolveParameters() {
       const std::vector<std::string> hits = ResolvePointer(scene_json, s.pointers[k], &why);
       const std::string field = s.pointer_field + "/pointers/" + std::to_string(k);
       if (hits.empty())
-        throw IoError(config.source, field,
-                      "\"" + s.pointers[k] + "\" matches no number in " + config.scene_path + " (" + why + ")");
+        throw IoError(
+            config.source, field,
+            "\"" + s.pointers[k] + "\" matches no number in " + config.scene_path + " (" + why + ")");
       for (const std::string& h : hits) {
         if (!claimed.insert(h).second)
           throw IoError(config.source, field, h + " is already set by another pointer or parameter");
@@ -243,9 +245,10 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
       const auto print = Fingerprint(b->model, b->options);
       for (size_t g = 0; g < print.size(); ++g)
         if (print[g].second != base_print[g].second)
-          throw IoError(config.source, s.pointer_field,
-                        "parameter '" + s.name + "' changes " + print[g].first +
-                            ": the fit cannot take it as a parameter (only masses, damping, stiffnesses and gravity)");
+          throw IoError(
+              config.source, s.pointer_field,
+              "parameter '" + s.name + "' changes " + print[g].first +
+                  ": the fit cannot take it as a parameter (only masses, damping, stiffnesses and gravity)");
     }
     const std::vector<double> f1 = field_values(b1.model), f2 = field_values(b2.model);
     int moved = 0;
@@ -258,11 +261,13 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
         throw IoError(config.source, s.pointer_field,
                       "parameter '" + s.name + "' moves " + FieldLabel(base.model, fields[i]) +
                           " non-affinely (" + Fmt(f0[i]) + ", " + Fmt(f1[i]) + ", " + Fmt(f2[i]) + " at " +
-                          Fmt(s.start) + ", " + Fmt(p1) + ", " + Fmt(p2) + "), which the fit does not support");
+                          Fmt(s.start) + ", " + Fmt(p1) + ", " + Fmt(p2) +
+                          "), which the fit does not support");
       if (owner[i] >= 0 && owner[i] != j)
         throw IoError(config.source, s.pointer_field,
-                      "parameters '" + config.parameters[owner[i]].name + "' and '" + s.name + "' both move " +
-                          FieldLabel(base.model, fields[i]) + "; each number may be moved by one parameter");
+                      "parameters '" + config.parameters[owner[i]].name + "' and '" + s.name +
+                          "' both move " + FieldLabel(base.model, fields[i]) +
+                          "; each number may be moved by one parameter");
       owner[i] = j;
       const double b = d1 / (p1 - s.start);
       map.entries.push_back({fields[i], j, f0[i] - b * s.start, b});
@@ -271,8 +276,9 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
     }
     if (moved == 0)
       throw IoError(config.source, s.pointer_field,
-                    "parameter '" + s.name + "' changes nothing the simulator uses (the numbers it names are "
-                    "not model parameters)");
+                    "parameter '" + s.name +
+                        "' changes nothing the simulator uses (the numbers it names are "
+                        "not model parameters)");
   }
 }
 
@@ -296,8 +302,9 @@ void Calibration::Impl::PlanData() {
     if (std::find(columns.begin(), columns.end(), column) == columns.end()) {
       std::string list;
       for (size_t i = 1; i < columns.size() && i < 40; ++i) list += (i > 1 ? ", " : "") + columns[i];
-      throw IoError(config.source, field, "\"" + column + "\" is not a column of the simulation's monitors (" +
-                                              list + (columns.size() > 40 ? ", ..." : "") + ")");
+      throw IoError(config.source, field,
+                    "\"" + column + "\" is not a column of the simulation's monitors (" + list +
+                        (columns.size() > 40 ? ", ..." : "") + ")");
     }
     for (size_t q = 0; q < plan.quantities.size(); ++q)
       if (plan.quantities[q].column == column) return static_cast<int>(q);
@@ -309,7 +316,8 @@ void Calibration::Impl::PlanData() {
     bool found = false;
     for (size_t c = 0; c < initial.compartments.size() && !found; ++c)
       if (initial.compartments[c].name == who && (what == "volume_m3" || what == "pressure_Pa")) {
-        q.kind = what == "volume_m3" ? Quantity::Kind::kCompartmentVolume : Quantity::Kind::kCompartmentPressure;
+        q.kind =
+            what == "volume_m3" ? Quantity::Kind::kCompartmentVolume : Quantity::Kind::kCompartmentPressure;
         q.index = static_cast<int>(c);
         found = true;
       }
@@ -317,10 +325,14 @@ void Calibration::Impl::PlanData() {
       if (initial.regions[r].name == who) {
         q.index = static_cast<int>(r);
         found = true;
-        if (what == "volume_m3") q.kind = Quantity::Kind::kRegionVolume;
-        else if (what == "kinetic_energy_J") q.kind = Quantity::Kind::kKineticEnergy;
-        else if (what.rfind("centroid_", 0) == 0) q.kind = Quantity::Kind::kCentroid, q.axis = axis(what);
-        else found = false;
+        if (what == "volume_m3")
+          q.kind = Quantity::Kind::kRegionVolume;
+        else if (what == "kinetic_energy_J")
+          q.kind = Quantity::Kind::kKineticEnergy;
+        else if (what.rfind("centroid_", 0) == 0)
+          q.kind = Quantity::Kind::kCentroid, q.axis = axis(what);
+        else
+          found = false;
       }
     for (size_t t = 0; t < initial.tracked.size() && !found; ++t)
       if (initial.tracked[t].name == who && (what == "x_m" || what == "y_m" || what == "z_m")) {
@@ -330,8 +342,10 @@ void Calibration::Impl::PlanData() {
         found = true;
       }
     if (!found)
-      throw IoError(config.source, field, "monitor column \"" + column + "\" cannot be fitted (supported: volumes, "
-                                          "pressures, centroids, kinetic energies, tracked positions)");
+      throw IoError(config.source, field,
+                    "monitor column \"" + column +
+                        "\" cannot be fitted (supported: volumes, "
+                        "pressures, centroids, kinetic energies, tracked positions)");
     plan.quantities.push_back(q);
     return static_cast<int>(plan.quantities.size()) - 1;
   };
@@ -340,7 +354,8 @@ void Calibration::Impl::PlanData() {
     it.kind = d.kind;
     if (d.kind == DataKind::kMonitor) {
       for (const auto& [column, c] : d.columns) {
-        it.quantities.push_back(quantity(column, d.field + "/columns/" + data_io::scene_internal::EscapePointerToken(column)));
+        it.quantities.push_back(
+            quantity(column, d.field + "/columns/" + data_io::scene_internal::EscapePointerToken(column)));
         it.coefficients.push_back(c);
       }
       it.sigma = d.sigma;
@@ -477,7 +492,8 @@ std::string Calibration::FittedSceneJson(const std::vector<double>& p) const {
       if (r.is_object() && r.contains("mesh") && r["mesh"].is_object() && r["mesh"].contains("file") &&
           r["mesh"]["file"].is_string()) {
         const fs::path f = r["mesh"]["file"].get<std::string>();
-        if (f.is_relative()) r["mesh"]["file"] = fs::absolute(fs::path(impl_->scene_dir) / f).lexically_normal().string();
+        if (f.is_relative())
+          r["mesh"]["file"] = fs::absolute(fs::path(impl_->scene_dir) / f).lexically_normal().string();
       }
   return j.dump(2) + "\n";
 }
@@ -489,7 +505,8 @@ bool Calibration::WriteRun(const std::vector<double>& p, const std::string& dir)
   o.duration_s = impl_->plan.options.duration_s;
   o.threads = impl_->config.solver.threads;
   const int monitor_every = o.monitor_every_n_steps;
-  o.monitor_every_n_steps = data_io::SimulationOutput::ObserverInterval(monitor_every, scene.frame_every_n_steps);
+  o.monitor_every_n_steps =
+      data_io::SimulationOutput::ObserverInterval(monitor_every, scene.frame_every_n_steps);
   sim::Simulator<double> s(&scene.model, o);
   data_io::SimulationOutput out(dir, monitor_every, scene.frame_every_n_steps);
   const sim::SimulationSummary summary = s.Run([&](const sim::Simulator<double>& sim) {
@@ -558,27 +575,29 @@ bool CalibrationSummary::IsSolutionUsable() const {
 
 std::string CalibrationSummary::BriefReport() const {
   std::ostringstream s;
-  s << "respira calibration: " << termination_type << ", " << iterations << " iterations, cost " << Fmt(initial_cost)
-    << " -> " << Fmt(final_cost) << ", " << double_simulations << " double + " << jet_simulations
-    << " Jet simulations, " << Fmt(wall_time_s) << " s";
+  s << "respira calibration: " << termination_type << ", " << iterations << " iterations, cost "
+    << Fmt(initial_cost) << " -> " << Fmt(final_cost) << ", " << double_simulations << " double + "
+    << jet_simulations << " Jet simulations, " << Fmt(wall_time_s) << " s";
   return s.str();
 }
 
 std::string CalibrationSummary::FullReport() const {
   std::ostringstream s;
   s << BriefReport() << "\n  " << message << "\n";
-  s << "  derivatives " << DerivativesToString(derivatives) << ", time step " << Fmt(time_step_s) << " s (configured "
-    << Fmt(configured_time_step_s) << " s, critical at the stiffest bounds " << Fmt(critical_time_step_s) << " s)\n";
+  s << "  derivatives " << DerivativesToString(derivatives) << ", time step " << Fmt(time_step_s)
+    << " s (configured " << Fmt(configured_time_step_s) << " s, critical at the stiffest bounds "
+    << Fmt(critical_time_step_s) << " s)\n";
   s << "  reduced chi-square " << Fmt(reduced_chi_square) << " (" << residuals << " residuals)"
     << (covariance_ok ? "" : "; covariance rank-deficient") << "\n";
   char line[256];
-  std::snprintf(line, sizeof line, "  %-20s %12s %12s %12s %25s %12s\n", "parameter", "start", "value", "std.error",
-                "95% interval", "bootstrap");
+  std::snprintf(line, sizeof line, "  %-20s %12s %12s %12s %25s %12s\n", "parameter", "start", "value",
+                "std.error", "95% interval", "bootstrap");
   s << line;
   for (const auto& p : parameters) {
     std::string ci = p.identifiable ? "[" + Fmt(p.ci95_lo) + ", " + Fmt(p.ci95_hi) + "]" : "not identifiable";
-    std::snprintf(line, sizeof line, "  %-20s %12.6g %12.6g %12.4g %25s %12.4g%s\n", p.name.c_str(), p.start, p.value,
-                  p.standard_error, ci.c_str(), p.bootstrap_standard_error, p.at_bound ? "  AT BOUND" : "");
+    std::snprintf(line, sizeof line, "  %-20s %12.6g %12.6g %12.4g %25s %12.4g%s\n", p.name.c_str(), p.start,
+                  p.value, p.standard_error, ci.c_str(), p.bootstrap_standard_error,
+                  p.at_bound ? "  AT BOUND" : "");
     s << line;
     if (!p.note.empty()) s << "      " << p.note << "\n";
   }
@@ -586,8 +605,8 @@ std::string CalibrationSummary::FullReport() const {
     s << "  " << d.name << " (" << DataKindToString(d.kind) << "): cost " << Fmt(d.cost_before) << " -> "
       << Fmt(d.cost_after) << ", RMS " << Fmt(d.rms) << " " << d.unit << ", R^2 " << Fmt(d.r_squared);
     if (d.kind == DataKind::kLoop)
-      s << ", loop area " << Fmt(d.area_measured) << " measured / " << Fmt(d.area_simulated) << " simulated, range "
-        << Fmt(d.range_measured) << " / " << Fmt(d.range_simulated);
+      s << ", loop area " << Fmt(d.area_measured) << " measured / " << Fmt(d.area_simulated)
+        << " simulated, range " << Fmt(d.range_measured) << " / " << Fmt(d.range_simulated);
     s << "\n";
   }
   return s.str();
@@ -692,9 +711,10 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   int blocks = 0;
   // Whole cycles after the data's origin; samples past the last whole cycle
   // join it.
-  const int cycles = I.period_s > 0 ? static_cast<int>(std::floor(
-                                          (I.config.duration_s - I.data_origin_s) / I.period_s + 1e-9))
-                                    : 0;
+  const int cycles =
+      I.period_s > 0
+          ? static_cast<int>(std::floor((I.config.duration_s - I.data_origin_s) / I.period_s + 1e-9))
+          : 0;
   if (cycles >= 2) {
     blocks = cycles;
     for (size_t k = 0; k < I.plan.items.size(); ++k) {
@@ -769,7 +789,8 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   }
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b)
-      if (!null_space[a] && !null_space[b]) out.correlation(a, b) = cov_u(a, b) / std::sqrt(cov_u(a, a) * cov_u(b, b));
+      if (!null_space[a] && !null_space[b])
+        out.correlation(a, b) = cov_u(a, b) / std::sqrt(cov_u(a, a) * cov_u(b, b));
 
   // Per-item report at the solution (a double run).
   Eigen::VectorXd r1;
@@ -806,7 +827,8 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
       double ss = 0, tot = 0, mx = 0, my = 0;
       for (int i = 0; i < it.size(); ++i) mx += it.x[i] / it.size(), my += it.y[i] / it.size();
       for (int i = 0; i < it.size(); ++i) {
-        const double sx = ok1 ? simulated[sim_at + 2 * i] : kNaN, sy = ok1 ? simulated[sim_at + 2 * i + 1] : kNaN;
+        const double sx = ok1 ? simulated[sim_at + 2 * i] : kNaN,
+                     sy = ok1 ? simulated[sim_at + 2 * i + 1] : kNaN;
         ss += ok1 ? r1(off + i) * r1(off + i) : kNaN;
         tot += std::pow((it.x[i] - mx) / it.sigma_x, 2) + std::pow((it.y[i] - my) / it.sigma_y, 2);
         res.rows.push_back({it.x[i], it.y[i], sx, sy});
@@ -816,11 +838,13 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
       res.r_squared = tot > 0 ? 1 - ss / tot : kNaN;
       auto area = [](const std::vector<double>& x, const std::vector<double>& y) {
         double a = 0;
-        for (size_t i = 0; i < x.size(); ++i) a += x[i] * y[(i + 1) % x.size()] - x[(i + 1) % x.size()] * y[i];
+        for (size_t i = 0; i < x.size(); ++i)
+          a += x[i] * y[(i + 1) % x.size()] - x[(i + 1) % x.size()] * y[i];
         return std::abs(a) / 2;
       };
       auto range = [](const std::vector<double>& y) {
-        return y.empty() ? 0.0 : *std::max_element(y.begin(), y.end()) - *std::min_element(y.begin(), y.end());
+        return y.empty() ? 0.0
+                         : *std::max_element(y.begin(), y.end()) - *std::min_element(y.begin(), y.end());
       };
       res.area_measured = area(it.x, it.y);
       res.range_measured = range(it.y);
@@ -856,7 +880,8 @@ std::string CalibrationJson(const CalibrationConfig& config, const CalibrationSu
   j["usable"] = s.IsSolutionUsable();
   j["iterations"] = s.iterations;
   j["derivatives"] = DerivativesToString(s.derivatives);
-  j["forward_simulations"] = {{"double", s.double_simulations}, {"jet", s.jet_simulations},
+  j["forward_simulations"] = {{"double", s.double_simulations},
+                              {"jet", s.jet_simulations},
                               {"double_wall_time_s", s.double_simulation_wall_s},
                               {"jet_wall_time_s", s.jet_simulation_wall_s}};
   j["wall_time_s"] = s.wall_time_s;
@@ -868,9 +893,10 @@ std::string CalibrationJson(const CalibrationConfig& config, const CalibrationSu
   j["residuals"] = s.residuals;
   j["reduced_chi_square"] = num(s.reduced_chi_square);
   j["covariance_rank_deficient"] = !s.covariance_ok;
-  j["bootstrap"] = {{"method", "block bootstrap over breathing cycles, one Gauss-Newton step from the fit per resample"},
-                    {"resamples", s.bootstrap_resamples},
-                    {"blocks", s.bootstrap_blocks}};
+  j["bootstrap"] = {
+      {"method", "block bootstrap over breathing cycles, one Gauss-Newton step from the fit per resample"},
+      {"resamples", s.bootstrap_resamples},
+      {"blocks", s.bootstrap_blocks}};
   Json params = Json::array();
   for (const auto& p : s.parameters) {
     params.push_back({{"name", p.name},
@@ -895,9 +921,10 @@ std::string CalibrationJson(const CalibrationConfig& config, const CalibrationSu
   j["correlation"] = corr;
   Json data = Json::array();
   for (const auto& d : s.data) {
-    Json item = {{"name", d.name},         {"kind", DataKindToString(d.kind)}, {"unit", d.unit},
-                 {"residuals", d.residuals}, {"cost_before", num(d.cost_before)}, {"cost_after", num(d.cost_after)},
-                 {"rms", num(d.rms)},       {"r_squared", num(d.r_squared)}};
+    Json item = {
+        {"name", d.name},           {"kind", DataKindToString(d.kind)},  {"unit", d.unit},
+        {"residuals", d.residuals}, {"cost_before", num(d.cost_before)}, {"cost_after", num(d.cost_after)},
+        {"rms", num(d.rms)},        {"r_squared", num(d.r_squared)}};
     if (d.kind == DataKind::kLoop) {
       item["area_measured"] = d.area_measured;
       item["area_simulated"] = d.area_simulated;

@@ -1,8 +1,9 @@
+#include "respira/calibration/config.h"
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include "respira/calibration/config.h"
 #include "respira/data_io/curve.h"
 #include "respira/data_io/error.h"
 #include "scene/json_node.h"
@@ -21,7 +22,9 @@ const char* TransformToString(Transform t) {
 const char* DerivativesToString(Derivatives d) {
   return d == Derivatives::kExact ? "exact" : d == Derivatives::kCentral ? "central" : "forward";
 }
-const char* LossToString(Loss l) { return l == Loss::kNone ? "none" : l == Loss::kHuber ? "huber" : "cauchy"; }
+const char* LossToString(Loss l) {
+  return l == Loss::kNone ? "none" : l == Loss::kHuber ? "huber" : "cauchy";
+}
 const char* DataKindToString(DataKind k) { return k == DataKind::kMonitor ? "monitor" : "loop"; }
 
 namespace {
@@ -63,17 +66,19 @@ ParameterSpec ReadParameter(const Node& n) {
   if (auto m = n.Optional("mode"))
     p.mode = Choice(*m, {"value", "factor"}, {ParameterMode::kValue, ParameterMode::kFactor});
   if (auto t = n.Optional("transform"))
-    p.transform = Choice(*t, {"log", "logit", "identity"}, {Transform::kLog, Transform::kLogit, Transform::kIdentity});
+    p.transform =
+        Choice(*t, {"log", "logit", "identity"}, {Transform::kLog, Transform::kLogit, Transform::kIdentity});
   p.start = n.Required("start").Number();
   p.lower = n.Required("lower").Number();
   p.upper = n.Required("upper").Number();
-  if (!(p.lower < p.upper)) n.Fail("lower (" + Node::Format(p.lower) + ") must be below upper (" +
-                                   Node::Format(p.upper) + ")");
+  if (!(p.lower < p.upper))
+    n.Fail("lower (" + Node::Format(p.lower) + ") must be below upper (" + Node::Format(p.upper) + ")");
   if (!(p.start >= p.lower && p.start <= p.upper))
-    n.Child("start").Fail("the start " + Node::Format(p.start) + " is outside the bounds [" + Node::Format(p.lower) +
-                          ", " + Node::Format(p.upper) + "]");
+    n.Child("start").Fail("the start " + Node::Format(p.start) + " is outside the bounds [" +
+                          Node::Format(p.lower) + ", " + Node::Format(p.upper) + "]");
   if (p.transform == Transform::kLog && !(p.lower > 0))
-    n.Child("lower").Fail("the log transform needs lower > 0 (use \"transform\": \"identity\" for quantities that may be 0)");
+    n.Child("lower").Fail(
+        "the log transform needs lower > 0 (use \"transform\": \"identity\" for quantities that may be 0)");
   if (p.transform == Transform::kLogit && !(p.start > p.lower && p.start < p.upper))
     n.Child("start").Fail("the logit transform needs the start strictly inside the bounds");
   return p;
@@ -118,10 +123,12 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
     for (auto it = cols.json().begin(); it != cols.json().end(); ++it)
       if (it.key() != "comment") d.columns.emplace_back(it.key(), cols.Child(it.key()).Number());
     const int t = FindColumn(curve, "time_s");
-    if (t < 0 || curve.si_units[t] != "s") n.Child("file").Fail(d.file + ": a time column \"time_s\" is required");
+    if (t < 0 || curve.si_units[t] != "s")
+      n.Child("file").Fail(d.file + ": a time column \"time_s\" is required");
     d.time_s = curve.values.col(t);
     for (int i = 1; i < curve.rows(); ++i)
-      if (!(d.time_s(i) > d.time_s(i - 1))) n.Child("file").Fail(d.file + ": times must increase (row " + std::to_string(i + 1) + ")");
+      if (!(d.time_s(i) > d.time_s(i - 1)))
+        n.Child("file").Fail(d.file + ": times must increase (row " + std::to_string(i + 1) + ")");
     if (auto m = n.Optional("measured")) {
       d.measured = column(m->String(), *m);
     } else if (curve.names.size() == 2) {
@@ -150,10 +157,12 @@ CalibrationConfig ParseCalibrationConfig(const std::string& json_text, const std
   CalibrationConfig c;
   c.source = name;
   const Node root(j, "", &c.source);
-  root.Keys({"format", "version", "description", "scene", "simulation", "parameters", "data", "solver", "alignment"});
+  root.Keys({"format", "version", "description", "scene", "simulation", "parameters", "data", "solver",
+             "alignment"});
   if (root.Required("format").String() != "respira-calibration")
     root.Child("format").Fail("expected \"respira-calibration\"");
-  if (root.Required("version").Integer(0, 1000000) != 1) root.Child("version").Fail("only version 1 is supported");
+  if (root.Required("version").Integer(0, 1000000) != 1)
+    root.Child("version").Fail("only version 1 is supported");
   if (auto d = root.Optional("description")) d->String();
   c.scene_path = Resolve(base_dir, root.Required("scene").String());
   const Node sim = root.Required("simulation");
@@ -173,25 +182,30 @@ CalibrationConfig ParseCalibrationConfig(const std::string& json_text, const std
   if (data.ArraySize() == 0) data.Fail("at least one data item is required");
   for (size_t i = 0; i < data.ArraySize(); ++i) c.data.push_back(ReadData(data.At(i), i, base_dir));
   if (auto s = root.Optional("solver")) {
-    s->Keys({"derivatives", "max_iterations", "loss", "loss_scale", "function_tolerance", "gradient_tolerance",
-             "parameter_tolerance", "bootstrap_resamples", "bootstrap_seed", "threads"});
+    s->Keys({"derivatives", "max_iterations", "loss", "loss_scale", "function_tolerance",
+             "gradient_tolerance", "parameter_tolerance", "bootstrap_resamples", "bootstrap_seed",
+             "threads"});
     SolverSettings& o = c.solver;
     if (auto d = s->Optional("derivatives"))
       o.derivatives = Choice(*d, {"exact", "central", "forward"},
                              {Derivatives::kExact, Derivatives::kCentral, Derivatives::kForward});
     if (auto m = s->Optional("max_iterations")) o.max_iterations = static_cast<int>(m->Integer(0, 100000));
-    if (auto l = s->Optional("loss")) o.loss = Choice(*l, {"none", "huber", "cauchy"}, {Loss::kNone, Loss::kHuber, Loss::kCauchy});
+    if (auto l = s->Optional("loss"))
+      o.loss = Choice(*l, {"none", "huber", "cauchy"}, {Loss::kNone, Loss::kHuber, Loss::kCauchy});
     if (auto v = s->Optional("loss_scale")) o.loss_scale = v->Positive();
     if (auto v = s->Optional("function_tolerance")) o.function_tolerance = v->Positive();
     if (auto v = s->Optional("gradient_tolerance")) o.gradient_tolerance = v->Positive();
     if (auto v = s->Optional("parameter_tolerance")) o.parameter_tolerance = v->Positive();
-    if (auto v = s->Optional("bootstrap_resamples")) o.bootstrap_resamples = static_cast<int>(v->Integer(0, 100000));
-    if (auto v = s->Optional("bootstrap_seed")) o.bootstrap_seed = static_cast<unsigned>(v->Integer(0, 4294967295LL));
+    if (auto v = s->Optional("bootstrap_resamples"))
+      o.bootstrap_resamples = static_cast<int>(v->Integer(0, 100000));
+    if (auto v = s->Optional("bootstrap_seed"))
+      o.bootstrap_seed = static_cast<unsigned>(v->Integer(0, 4294967295LL));
     if (auto v = s->Optional("threads")) o.threads = static_cast<int>(v->Integer(1, 1024));
   }
   if (auto a = root.Optional("alignment")) {
     a->Keys({"warm_up_cycles", "time_offset_s"});
-    if (auto w = a->Optional("warm_up_cycles")) c.alignment.warm_up_cycles = static_cast<int>(w->Integer(0, 1000));
+    if (auto w = a->Optional("warm_up_cycles"))
+      c.alignment.warm_up_cycles = static_cast<int>(w->Integer(0, 1000));
     if (auto t = a->Optional("time_offset_s")) c.alignment.time_offset_s = t->Number();
   }
   return c;

@@ -18,7 +18,14 @@ namespace respira::calibration {
 // A monitors.csv column as a function of the state (calibration.cpp maps
 // names to these, checked against Simulator::MonitorColumns()).
 struct Quantity {
-  enum class Kind { kCompartmentVolume, kCompartmentPressure, kRegionVolume, kCentroid, kKineticEnergy, kTracked };
+  enum class Kind {
+    kCompartmentVolume,
+    kCompartmentPressure,
+    kRegionVolume,
+    kCentroid,
+    kKineticEnergy,
+    kTracked
+  };
   Kind kind = Kind::kCompartmentVolume;
   int index = 0;
   int axis = 0;
@@ -45,7 +52,7 @@ struct ResidualPlan {
 struct RunPlan {
   sim::SimulationOptions options;  // the fit's fixed time step and duration
   std::vector<Quantity> quantities;
-  std::vector<uint8_t> record;     // per step 0..total: record the quantities there
+  std::vector<uint8_t> record;  // per step 0..total: record the quantities there
   std::vector<ResidualPlan> items;
   int64_t total_steps() const { return static_cast<int64_t>(record.size()) - 1; }
 };
@@ -61,17 +68,22 @@ template <typename T>
 T Evaluate(const Quantity& q, const sim::Simulator<T>& s) {
   const sim::Model<T>& m = s.model();
   switch (q.kind) {
-    case Quantity::Kind::kCompartmentVolume: return s.CompartmentVolume(q.index);
-    case Quantity::Kind::kCompartmentPressure: return s.CompartmentPressures()[q.index];
-    case Quantity::Kind::kRegionVolume: return s.RegionVolume(q.index);
-    case Quantity::Kind::kKineticEnergy: return s.KineticEnergy(q.index);
+    case Quantity::Kind::kCompartmentVolume:
+      return s.CompartmentVolume(q.index);
+    case Quantity::Kind::kCompartmentPressure:
+      return s.CompartmentPressures()[q.index];
+    case Quantity::Kind::kRegionVolume:
+      return s.RegionVolume(q.index);
+    case Quantity::Kind::kKineticEnergy:
+      return s.KineticEnergy(q.index);
     case Quantity::Kind::kCentroid: {
       const auto& e = m.regions[q.index].elements;
       T c = T(0);
       for (sim::Index i : e) c += m.x(q.axis, i);
       return c / T(static_cast<double>(std::max<size_t>(1, e.size())));
     }
-    case Quantity::Kind::kTracked: break;
+    case Quantity::Kind::kTracked:
+      break;
   }
   return m.x(q.axis, m.tracked[q.index].element);
 }
@@ -79,8 +91,8 @@ T Evaluate(const Quantity& q, const sim::Simulator<T>& s) {
 // Runs `initial` (a copy is stepped) with parameters p. Returns false when a
 // step fails (unstable, constraint failure); *why says why.
 template <typename T>
-bool RunForward(const sim::Model<T>& initial, const ParameterMap& map, const RunPlan& plan, const std::vector<T>& p,
-                Recording<T>* out, std::string* why) {
+bool RunForward(const sim::Model<T>& initial, const ParameterMap& map, const RunPlan& plan,
+                const std::vector<T>& p, Recording<T>* out, std::string* why) {
   sim::Model<T> model = initial;
   ApplyParameters(map, p, &model);
   sim::SimulationOptions o = plan.options;
@@ -129,7 +141,8 @@ T AtTime(const Recording<T>& r, double dt, double t_s, int q) {
 // Distance from point (px, py) to the closed polyline (xs, ys); also the
 // closest point.
 template <typename T>
-T DistanceToClosedCurve(const std::vector<T>& xs, const std::vector<T>& ys, double px, double py, T* cx, T* cy) {
+T DistanceToClosedCurve(const std::vector<T>& xs, const std::vector<T>& ys, double px, double py, T* cx,
+                        T* cy) {
   using std::sqrt;
   const size_t n = xs.size();
   double best = std::numeric_limits<double>::infinity();
@@ -187,8 +200,9 @@ void ItemResiduals(const ResidualPlan& it, const Recording<T>& rec, double dt, s
 
 // A whole evaluation in T: every item's residuals, concatenated.
 template <typename T>
-bool AllResiduals(const sim::Model<T>& initial, const ParameterMap& map, const RunPlan& plan, const std::vector<T>& p,
-                  std::vector<T>* r, std::vector<double>* simulated, std::string* why) {
+bool AllResiduals(const sim::Model<T>& initial, const ParameterMap& map, const RunPlan& plan,
+                  const std::vector<T>& p, std::vector<T>* r, std::vector<double>* simulated,
+                  std::string* why) {
   Recording<T> rec;
   if (!RunForward(initial, map, plan, p, &rec, why)) return false;
   r->clear();

@@ -18,7 +18,8 @@ bool JetRunner::Run(const ParameterMap& map, const RunPlan& plan, const std::vec
                     Eigen::MatrixXd* jacobian, std::string* why) const {
   std::vector<Jet> p(u.size());
   for (size_t j = 0; j < u.size(); ++j) p[j] = Jet(FromInternal(specs[j], u[j]));
-  for (size_t s = 0; s < chunk.size(); ++s) p[chunk[s]] = FromInternal(specs[chunk[s]], Jet(u[chunk[s]], int(s)));
+  for (size_t s = 0; s < chunk.size(); ++s)
+    p[chunk[s]] = FromInternal(specs[chunk[s]], Jet(u[chunk[s]], int(s)));
   std::vector<Jet> r;
   if (!AllResiduals(impl_->initial, map, plan, p, &r, nullptr, why)) return false;
   residuals->resize(static_cast<Eigen::Index>(r.size()));

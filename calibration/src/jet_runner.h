@@ -3,11 +3,10 @@
 // kJetStride parameters at a time (a fixed stride, as Ceres's
 // DynamicAutoDiffCostFunction does). The Jet code is compiled only in
 // jet_runner.cpp. Private to calibration.
+#include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "forward_model.h"
 

@@ -21,15 +21,24 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
 std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
   const std::string i = std::to_string(f.index);
   switch (f.kind) {
-    case FieldKind::kMass: return "mass_kg of element " + i;
-    case FieldKind::kDamping: return "damping_N_s_per_m of element " + i;
-    case FieldKind::kShapeMemoryK: return "k_elasticity_N_per_m of region '" + m.regions[f.index].name + "'";
-    case FieldKind::kContractionK: return "contraction k_N_per_m of muscle '" + m.muscles[f.index].region + "'";
-    case FieldKind::kLinkK: return "k_N_per_m of link '" + m.links[f.index].name + "'";
-    case FieldKind::kActuatorK: return "k_N_per_m of LAF '" + m.actuators[f.index].name + "'";
-    case FieldKind::kRigidMass: return "mass_kg of rigid body '" + m.rigid_bodies[f.index].name + "'";
-    case FieldKind::kRigidInertia: return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
-    case FieldKind::kGravity: return "gravity_m_per_s2";
+    case FieldKind::kMass:
+      return "mass_kg of element " + i;
+    case FieldKind::kDamping:
+      return "damping_N_s_per_m of element " + i;
+    case FieldKind::kShapeMemoryK:
+      return "k_elasticity_N_per_m of region '" + m.regions[f.index].name + "'";
+    case FieldKind::kContractionK:
+      return "contraction k_N_per_m of muscle '" + m.muscles[f.index].region + "'";
+    case FieldKind::kLinkK:
+      return "k_N_per_m of link '" + m.links[f.index].name + "'";
+    case FieldKind::kActuatorK:
+      return "k_N_per_m of LAF '" + m.actuators[f.index].name + "'";
+    case FieldKind::kRigidMass:
+      return "mass_kg of rigid body '" + m.rigid_bodies[f.index].name + "'";
+    case FieldKind::kRigidInertia:
+      return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
+    case FieldKind::kGravity:
+      return "gravity_m_per_s2";
   }
   return "?";
 }
@@ -51,11 +60,18 @@ void AddMatrix(std::vector<double>* v, const M& x) {
 std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::Model<double>& m,
                                                                      const sim::SimulationOptions& o) {
   std::vector<std::pair<std::string, std::vector<double>>> g;
-  auto group = [&](const std::string& name) -> std::vector<double>& { return g.emplace_back(name, std::vector<double>{}).second; };
+  auto group = [&](const std::string& name) -> std::vector<double>& {
+    return g.emplace_back(name, std::vector<double>{}).second;
+  };
   {
     auto& v = group("the simulation settings (time step, duration, ...), which are not model parameters");
-    v = {o.time_step_s, o.duration_s, double(int(o.integrator)), double(o.monitor_every_n_steps),
-         double(o.constraints.max_sweeps), double(o.guard.enabled), o.guard.max_fraction_of_edge};
+    v = {o.time_step_s,
+         o.duration_s,
+         double(int(o.integrator)),
+         double(o.monitor_every_n_steps),
+         double(o.constraints.max_sweeps),
+         double(o.guard.enabled),
+         o.guard.max_fraction_of_edge};
   }
   {
     auto& v = group("the geometry (positions, shape-memory rest data, elements)");
@@ -80,7 +96,8 @@ std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::
       v.push_back(mc.fibres.max_contraction);
       Add(&v, mc.activation.events());
       const sim::PeriodicActivation& p = mc.activation.periodic();
-      v.insert(v.end(), {double(int(mc.activation.kind())), p.period_s, p.contraction_s, p.relaxation_s, p.start_s, p.peak});
+      v.insert(v.end(), {double(int(mc.activation.kind())), p.period_s, p.contraction_s, p.relaxation_s,
+                         p.start_s, p.peak});
     }
   }
   {

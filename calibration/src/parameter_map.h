@@ -16,15 +16,15 @@ namespace respira::calibration {
 // Every scene number a fit may free lands in one of these T fields of the
 // model. (A cast to Jet keeps them all: tests/calibration check each kind.)
 enum class FieldKind {
-  kMass,           // mass_kg[index]
-  kDamping,        // damping_N_s_per_m[index]
-  kShapeMemoryK,   // regions[index].memory.k_elasticity_N_per_m
-  kContractionK,   // muscles[index].k_N_per_m
-  kLinkK,          // links[index].k_N_per_m
-  kActuatorK,      // actuators[index].k_N_per_m
-  kRigidMass,      // rigid_bodies[index].mass_kg
-  kRigidInertia,   // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
-  kGravity,        // gravity_m_per_s2(sub)
+  kMass,          // mass_kg[index]
+  kDamping,       // damping_N_s_per_m[index]
+  kShapeMemoryK,  // regions[index].memory.k_elasticity_N_per_m
+  kContractionK,  // muscles[index].k_N_per_m
+  kLinkK,         // links[index].k_N_per_m
+  kActuatorK,     // actuators[index].k_N_per_m
+  kRigidMass,     // rigid_bodies[index].mass_kg
+  kRigidInertia,  // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
+  kGravity,       // gravity_m_per_s2(sub)
 };
 
 struct FieldRef {
@@ -36,15 +36,24 @@ struct FieldRef {
 template <typename T>
 T& Field(sim::Model<T>& m, const FieldRef& f) {
   switch (f.kind) {
-    case FieldKind::kMass: return m.mass_kg[f.index];
-    case FieldKind::kDamping: return m.damping_N_s_per_m[f.index];
-    case FieldKind::kShapeMemoryK: return m.regions[f.index].memory.k_elasticity_N_per_m;
-    case FieldKind::kContractionK: return m.muscles[f.index].k_N_per_m;
-    case FieldKind::kLinkK: return m.links[f.index].k_N_per_m;
-    case FieldKind::kActuatorK: return m.actuators[f.index].k_N_per_m;
-    case FieldKind::kRigidMass: return m.rigid_bodies[f.index].mass_kg;
-    case FieldKind::kRigidInertia: return m.rigid_bodies[f.index].inertia_body_kg_m2(f.sub / 3, f.sub % 3);
-    case FieldKind::kGravity: break;
+    case FieldKind::kMass:
+      return m.mass_kg[f.index];
+    case FieldKind::kDamping:
+      return m.damping_N_s_per_m[f.index];
+    case FieldKind::kShapeMemoryK:
+      return m.regions[f.index].memory.k_elasticity_N_per_m;
+    case FieldKind::kContractionK:
+      return m.muscles[f.index].k_N_per_m;
+    case FieldKind::kLinkK:
+      return m.links[f.index].k_N_per_m;
+    case FieldKind::kActuatorK:
+      return m.actuators[f.index].k_N_per_m;
+    case FieldKind::kRigidMass:
+      return m.rigid_bodies[f.index].mass_kg;
+    case FieldKind::kRigidInertia:
+      return m.rigid_bodies[f.index].inertia_body_kg_m2(f.sub / 3, f.sub % 3);
+    case FieldKind::kGravity:
+      break;
   }
   return m.gravity_m_per_s2(f.sub);
 }
@@ -81,29 +90,37 @@ template <typename T>
 T FromInternal(const ParameterSpec& s, const T& u) {
   using std::exp;
   switch (s.transform) {
-    case Transform::kLog: return exp(u);
-    case Transform::kLogit: return T(s.lower) + T(s.upper - s.lower) / (T(1) + exp(-u));
-    case Transform::kIdentity: break;
+    case Transform::kLog:
+      return exp(u);
+    case Transform::kLogit:
+      return T(s.lower) + T(s.upper - s.lower) / (T(1) + exp(-u));
+    case Transform::kIdentity:
+      break;
   }
   return u;
 }
 inline double ToInternal(const ParameterSpec& s, double p) {
   switch (s.transform) {
-    case Transform::kLog: return std::log(p);
-    case Transform::kLogit: return std::log((p - s.lower) / (s.upper - p));
-    case Transform::kIdentity: break;
+    case Transform::kLog:
+      return std::log(p);
+    case Transform::kLogit:
+      return std::log((p - s.lower) / (s.upper - p));
+    case Transform::kIdentity:
+      break;
   }
   return p;
 }
 // dp / du at u.
 inline double InternalSlope(const ParameterSpec& s, double u) {
   switch (s.transform) {
-    case Transform::kLog: return std::exp(u);
+    case Transform::kLog:
+      return std::exp(u);
     case Transform::kLogit: {
       const double e = std::exp(-u);
       return (s.upper - s.lower) * e / ((1 + e) * (1 + e));
     }
-    case Transform::kIdentity: break;
+    case Transform::kIdentity:
+      break;
   }
   return 1.0;
 }

@@ -31,8 +31,8 @@ bool IsIndex(const std::string& s) {
 
 // Appends the concrete pointers below `node` (at `here`) matching segs[i..];
 // records the first reason a branch failed in *why.
-void Resolve(const nlohmann::json& node, const std::vector<std::string>& segs, size_t i, const std::string& here,
-             std::vector<std::string>* out, std::string* why) {
+void Resolve(const nlohmann::json& node, const std::vector<std::string>& segs, size_t i,
+             const std::string& here, std::vector<std::string>* out, std::string* why) {
   auto fail = [&](const std::string& reason) {
     if (why->empty()) *why = reason;
   };
@@ -40,7 +40,8 @@ void Resolve(const nlohmann::json& node, const std::vector<std::string>& segs, s
     if (node.is_number())
       out->push_back(here);
     else
-      fail((here.empty() ? std::string("(top level)") : here) + " is a " + node.type_name() + ", not a number");
+      fail((here.empty() ? std::string("(top level)") : here) + " is a " + node.type_name() +
+           ", not a number");
     return;
   }
   const std::string& s = segs[i];
@@ -50,7 +51,8 @@ void Resolve(const nlohmann::json& node, const std::vector<std::string>& segs, s
     Resolve(node[s], segs, i + 1, here + "/" + Escape(s), out, why);
   } else if (node.is_array()) {
     if (s == "*") {
-      for (size_t k = 0; k < node.size(); ++k) Resolve(node[k], segs, i + 1, here + "/" + std::to_string(k), out, why);
+      for (size_t k = 0; k < node.size(); ++k)
+        Resolve(node[k], segs, i + 1, here + "/" + std::to_string(k), out, why);
       if (node.empty()) fail("empty array at " + at);
     } else if (s.rfind("name=", 0) == 0) {
       const std::string name = s.substr(5);
@@ -72,7 +74,8 @@ void Resolve(const nlohmann::json& node, const std::vector<std::string>& segs, s
 
 }  // namespace
 
-std::vector<std::string> ResolvePointer(const nlohmann::json& scene, const std::string& pointer, std::string* why) {
+std::vector<std::string> ResolvePointer(const nlohmann::json& scene, const std::string& pointer,
+                                        std::string* why) {
   why->clear();
   std::vector<std::string> out;
   if (pointer.empty() || pointer[0] != '/') {

@@ -9,10 +9,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/error.h"
@@ -30,9 +29,7 @@ std::string TestDir(const std::string& name) {
   return d.string();
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream(path) << text;
-}
+void WriteText(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
 // The 20 mm trunk breathing twice in 1 s (0.5 s breaths: 0.2 s contraction,
 // 0.2 s relaxation, 0.1 s rest), generated once by `respira phantom trunk`.
@@ -40,9 +37,11 @@ const std::string& TrunkScene() {
   static const std::string path = [] {
     const std::string dir = TestDir("trunk");
     std::string out;
-    const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --period-s 0.5 --contraction-s 0.2 "
-                                                "--relaxation-s 0.2 --duration-s 1 --out '" + dir + "'",
-                                                &out);
+    const int rc = respira::testing::RunRespira(
+        "phantom trunk --mean-edge-m 0.02 --period-s 0.5 --contraction-s 0.2 "
+        "--relaxation-s 0.2 --duration-s 1 --out '" +
+            dir + "'",
+        &out);
     EXPECT_EQ(rc, 0) << out;
     return dir + "/scene.json";
   }();
@@ -76,13 +75,16 @@ struct Param {
   std::string transform = "log";
 };
 
-Json ConfigJson(const std::string& scene, double duration_s, const std::vector<Param>& params, const Json& data) {
-  Json c = {{"format", "respira-calibration"}, {"version", 1}, {"scene", scene},
+Json ConfigJson(const std::string& scene, double duration_s, const std::vector<Param>& params,
+                const Json& data) {
+  Json c = {{"format", "respira-calibration"},
+            {"version", 1},
+            {"scene", scene},
             {"simulation", {{"duration_s", duration_s}, {"time_step_s", 0.001}}}};
   Json ps = Json::array();
   for (const Param& p : params) {
-    Json j = {{"name", p.name}, {"pointers", {p.pointer}}, {"start", p.start}, {"lower", p.lower},
-              {"upper", p.upper}, {"transform", p.transform}};
+    Json j = {{"name", p.name},   {"pointers", {p.pointer}}, {"start", p.start},
+              {"lower", p.lower}, {"upper", p.upper},        {"transform", p.transform}};
     if (!p.mode.empty()) j["mode"] = p.mode;
     ps.push_back(j);
   }
@@ -159,8 +161,9 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   // A pointer that matches nothing.
   Param p = k;
   p.pointer = "/regions/name=lung/k_elasticity_N_per_m";
-  EXPECT_NE(error_of({p}, data).find("/parameters/0/pointers/0: \"/regions/name=lung/k_elasticity_N_per_m\" matches "
-                                     "no number"),
+  EXPECT_NE(error_of({p}, data).find(
+                "/parameters/0/pointers/0: \"/regions/name=lung/k_elasticity_N_per_m\" matches "
+                "no number"),
             std::string::npos)
       << error_of({p}, data);
   // A simulation setting, geometry, a load's timing: not model parameters.
@@ -171,16 +174,19 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   p = {"push", "/loads/0/total_force_N/0", "factor", 1, 0.5, 2};
   EXPECT_NE(error_of({p}, data).find("changes a load"), std::string::npos) << error_of({p}, data);
   p = {"radius", "/loads/0/elements/within_sphere/radius_m", "", 0.0175, 0.0174, 0.0176};
-  EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos) << error_of({p}, data);
+  EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos)
+      << error_of({p}, data);
   p = {"t", "/loads/0/events/1/0", "", 0.1, 0.05, 0.2};
   EXPECT_NE(error_of({p}, data).find("a load"), std::string::npos) << error_of({p}, data);
   // Bounds that exclude the start.
   p = k;
   p.start = 5000;
-  EXPECT_NE(error_of({p}, data).find("/parameters/0/start: the start 5000 is outside the bounds"), std::string::npos);
-  // Two parameters on one number.
-  EXPECT_NE(error_of({k, {"k2", "/regions/0/k_elasticity_N_per_m", "factor", 1, 0.5, 2}}, data).find("already set"),
+  EXPECT_NE(error_of({p}, data).find("/parameters/0/start: the start 5000 is outside the bounds"),
             std::string::npos);
+  // Two parameters on one number.
+  EXPECT_NE(
+      error_of({k, {"k2", "/regions/0/k_elasticity_N_per_m", "factor", 1, 0.5, 2}}, data).find("already set"),
+      std::string::npos);
   // A column the simulation does not have, times outside the run, sigma <= 0.
   Json bad = data;
   bad[0]["columns"] = {{"lungs.volume_m3", 1}};
@@ -190,7 +196,8 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   WriteText(dir + "/late.csv", CurveCsv("sphere.pressure_Pa", {0.0, 0.5}, {0.0, 0.0}));
   bad = data;
   bad[0]["file"] = "late.csv";
-  EXPECT_NE(error_of({k}, bad).find("outside the simulated [0, 0.1] s"), std::string::npos) << error_of({k}, bad);
+  EXPECT_NE(error_of({k}, bad).find("outside the simulated [0, 0.1] s"), std::string::npos)
+      << error_of({k}, bad);
   bad = data;
   bad[0]["sigma"] = 0;
   EXPECT_NE(error_of({k}, bad).find("/data/0/sigma: expected a positive number"), std::string::npos);
@@ -244,7 +251,8 @@ TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
   for (int i = steps / 2; i < steps; i += 3) t.push_back(i * dt);  // the last breath
   Eigen::VectorXd r;
   {
-    Calibration curves(Config(dir, ConfigJson(TrunkScene(), duration, params, ZeroData(dir, columns, t, {1.0, 1.0}))));
+    Calibration curves(
+        Config(dir, ConfigJson(TrunkScene(), duration, params, ZeroData(dir, columns, t, {1.0, 1.0}))));
     ASSERT_TRUE(curves.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r, nullptr));
   }
   const size_t n = t.size();
@@ -253,15 +261,19 @@ TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
   csv << columns[0] << "," << columns[1] << "\n";
   for (size_t i = 0; i < n; ++i) csv << r(i) << "," << r(n + i) << "\n";
   WriteText(dir + "/loop.csv", csv.str());
-  const Json data = Json::array({{{"kind", "loop"}, {"file", "loop.csv"}, {"x", columns[0]}, {"y", columns[1]},
-                                  {"sigma_x", 1.0}, {"sigma_y", 2e-5}}});
+  const Json data = Json::array({{{"kind", "loop"},
+                                  {"file", "loop.csv"},
+                                  {"x", columns[0]},
+                                  {"y", columns[1]},
+                                  {"sigma_x", 1.0},
+                                  {"sigma_y", 2e-5}}});
   Calibration fit(Config(dir, ConfigJson(TrunkScene(), duration, params, data)));
   Eigen::VectorXd r0;
   ASSERT_TRUE(fit.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r0, nullptr));
   Eigen::Index worst = 0;
   const double max0 = r0.cwiseAbs().maxCoeff(&worst);
-  EXPECT_LT(max0, 1e-6) << "measured points on the simulated curve; worst point " << worst << " of " << r0.size()
-                        << " at t = " << t[worst] << " s";
+  EXPECT_LT(max0, 1e-6) << "measured points on the simulated curve; worst point " << worst << " of "
+                        << r0.size() << " at t = " << t[worst] << " s";
   Eigen::VectorXd re, rc;
   Eigen::MatrixXd J, Jc;
   ASSERT_TRUE(fit.Residuals({240, 1.3}, Derivatives::kExact, &re, &J));
@@ -271,8 +283,8 @@ TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
     const double scale = Jc.col(j).cwiseAbs().maxCoeff();
     int agree = 0;
     for (Eigen::Index i = 0; i < J.rows(); ++i) agree += std::abs(J(i, j) - Jc(i, j)) <= 1e-4 * scale;
-    EXPECT_GE(agree, 0.75 * J.rows()) << "parameter " << j << ": exact and central agree on " << agree << " of "
-                                     << J.rows() << " points";
+    EXPECT_GE(agree, 0.75 * J.rows())
+        << "parameter " << j << ": exact and central agree on " << agree << " of " << J.rows() << " points";
   }
 }
 
@@ -285,8 +297,8 @@ CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::stri
   const std::vector<double> unit_sigma(columns.size(), 1.0);
   Eigen::VectorXd r;
   {
-    Calibration truth(Config(dir, ConfigJson(TrunkScene(), duration, TrunkParams(kTruth),
-                                             ZeroData(dir, columns, t, unit_sigma))));
+    Calibration truth(Config(
+        dir, ConfigJson(TrunkScene(), duration, TrunkParams(kTruth), ZeroData(dir, columns, t, unit_sigma))));
     EXPECT_TRUE(truth.Residuals(kTruth, Derivatives::kCentral, &r, nullptr));
   }
   std::mt19937_64 rng(7);
@@ -329,8 +341,8 @@ TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTh
   const std::string dir = TestDir("twin_noisy");
   // The lung volume, the abdominal pressure and one skin point, each with
   // Gaussian noise of 2% of its range.
-  Calibration fit(
-      TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "abdomen_front.y_m"}, 0.02, kStart));
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "abdomen_front.y_m"},
+                             0.02, kStart));
   const CalibrationSummary s = fit.Solve();
   std::cout << s.FullReport();
   EXPECT_TRUE(s.converged) << s.message;
@@ -383,7 +395,9 @@ TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
   const CalibrationConfig config =
       TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.0, kStart);
   std::string out;
-  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --out '" + dir + "/out'", &out), 0) << out;
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --out '" + dir + "/out'", &out),
+            0)
+      << out;
   EXPECT_NE(out.find("CONVERGENCE"), std::string::npos) << out;
   std::ifstream in(dir + "/out/calibration.json");
   const Json result = Json::parse(in);
@@ -396,9 +410,8 @@ TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
   EXPECT_TRUE(fs::exists(dir + "/out/run/summary.json"));
   EXPECT_TRUE(fs::exists(dir + "/out/run/monitors.csv"));
   out.clear();
-  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --max-iterations 1 --out '" + dir +
-                                             "/out1'",
-                                         &out),
+  EXPECT_EQ(respira::testing::RunRespira(
+                "calibrate '" + config.source + "' --max-iterations 1 --out '" + dir + "/out1'", &out),
             4)
       << out;
   EXPECT_NE(out.find("did not converge"), std::string::npos) << out;
@@ -406,7 +419,9 @@ TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
   bad["scene"] = dir + "/missing.json";
   WriteText(dir + "/bad.json", bad.dump());
   out.clear();
-  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + dir + "/bad.json' --out '" + dir + "/out2'", &out), 2) << out;
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + dir + "/bad.json' --out '" + dir + "/out2'", &out),
+            2)
+      << out;
   EXPECT_NE(out.find("missing.json"), std::string::npos) << out;
 }
 

@@ -32,12 +32,11 @@
 // constraint sweeps, the guard), the Jet derivative is that of the branch
 // taken by the value part: derivatives are exact almost everywhere and
 // one-sided at a switch.
+#include <Eigen/Core>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "respira/calibration/config.h"
 
@@ -82,24 +81,24 @@ struct IterationReport {
 struct CalibrationSummary {
   std::string termination_type;  // Ceres': CONVERGENCE, NO_CONVERGENCE, FAILURE, USER_SUCCESS, USER_FAILURE
   std::string message;
-  bool converged = false;        // termination_type == CONVERGENCE (see IsSolutionUsable)
+  bool converged = false;  // termination_type == CONVERGENCE (see IsSolutionUsable)
   int iterations = 0;
   int double_simulations = 0;
-  int jet_simulations = 0;       // one per chunk of 4 parameters
+  int jet_simulations = 0;  // one per chunk of 4 parameters
   double double_simulation_wall_s = 0.0, jet_simulation_wall_s = 0.0;
   double wall_time_s = 0.0;
-  double time_step_s = 0.0;      // the fixed step of the fit
+  double time_step_s = 0.0;  // the fixed step of the fit
   double configured_time_step_s = 0.0;
   double critical_time_step_s = 0.0;  // at the stiffest corner of the bounds
   Derivatives derivatives = Derivatives::kExact;
   double initial_cost = 0.0, final_cost = 0.0;
   double reduced_chi_square = 0.0;  // 2 cost / (residuals - parameters)
   int residuals = 0;
-  bool covariance_ok = false;       // false: rank-deficient (see each parameter's note)
-  int bootstrap_resamples = 0;      // 0: not done (fewer than 2 cycles in every item)
+  bool covariance_ok = false;   // false: rank-deficient (see each parameter's note)
+  int bootstrap_resamples = 0;  // 0: not done (fewer than 2 cycles in every item)
   int bootstrap_blocks = 0;
   std::vector<ParameterResult> parameters;
-  Eigen::MatrixXd correlation;      // NaN rows/columns for unidentifiable parameters
+  Eigen::MatrixXd correlation;  // NaN rows/columns for unidentifiable parameters
   std::vector<DataItemResult> data;
 
   std::vector<double> Values() const;

@@ -21,11 +21,10 @@
 // Errors (bad JSON, unknown key, wrong type, bounds that exclude the start,
 // non-positive sigma, unreadable data file) throw data_io::IoError naming the
 // configuration (or data) file and the JSON pointer of the offending item.
+#include <Eigen/Core>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace respira::calibration {
 
@@ -69,14 +68,14 @@ struct ParameterSpec {
 // closed curve over the last cycle (distance in sigma units).
 struct DataItem {
   DataKind kind = DataKind::kMonitor;
-  std::string name;           // "data[i]" unless given
-  std::string file;           // resolved path
-  std::string field;          // JSON pointer of the item in the configuration
+  std::string name;   // "data[i]" unless given
+  std::string file;   // resolved path
+  std::string field;  // JSON pointer of the item in the configuration
   // monitor
   std::vector<std::pair<std::string, double>> columns;  // monitors.csv column -> coefficient
-  double sigma = 0.0;         // in the unit of the columns
-  Eigen::VectorXd time_s;     // measured times (data clock)
-  Eigen::VectorXd measured;   // measured values of the combination, SI
+  double sigma = 0.0;                                   // in the unit of the columns
+  Eigen::VectorXd time_s;                               // measured times (data clock)
+  Eigen::VectorXd measured;                             // measured values of the combination, SI
   // loop
   std::string x_column, y_column;
   double sigma_x = 0.0, sigma_y = 0.0;
@@ -91,21 +90,21 @@ struct SolverSettings {
   double function_tolerance = 1e-10;  // Ceres' relative cost decrease
   double gradient_tolerance = 1e-12;
   double parameter_tolerance = 1e-8;
-  int bootstrap_resamples = 200;      // block bootstrap over breathing cycles
+  int bootstrap_resamples = 200;  // block bootstrap over breathing cycles
   unsigned bootstrap_seed = 1;
-  int threads = 1;                    // simulation threads (results do not depend on it)
+  int threads = 1;  // simulation threads (results do not depend on it)
 };
 
 struct Alignment {
-  int warm_up_cycles = 0;     // cycles simulated before the data's time 0
-  double time_offset_s = 0.0; // simulation time = data time + warm-up + offset
+  int warm_up_cycles = 0;      // cycles simulated before the data's time 0
+  double time_offset_s = 0.0;  // simulation time = data time + warm-up + offset
 };
 
 struct CalibrationConfig {
-  std::string source;      // the configuration file
-  std::string scene_path;  // resolved
-  double duration_s = 0.0;       // simulated duration including the warm-up, s
-  double time_step_s = 0.0;      // requested; the fit may use a smaller one (calibration.h)
+  std::string source;        // the configuration file
+  std::string scene_path;    // resolved
+  double duration_s = 0.0;   // simulated duration including the warm-up, s
+  double time_step_s = 0.0;  // requested; the fit may use a smaller one (calibration.h)
   std::vector<ParameterSpec> parameters;
   std::vector<DataItem> data;
   SolverSettings solver;
