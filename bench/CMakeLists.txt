@@ -41,3 +41,15 @@ if(TARGET registration_bench)
     target_compile_definitions(registration_bench PRIVATE RESPIRA_BENCH_HAVE_OPEN3D=1)
   endif()
 endif()
+
+# calibration_bench: the twin trunk fit (exact vs central vs forward
+# derivatives); writes its trunk with the respira program.
+if(TARGET calibration_bench)
+  target_link_libraries(calibration_bench PRIVATE respira::calibration nlohmann_json::nlohmann_json)
+  if(TARGET respira)
+    add_dependencies(calibration_bench respira)
+    target_compile_definitions(calibration_bench PRIVATE RESPIRA_CLI="$<TARGET_FILE:respira>")
+  else()
+    set_target_properties(calibration_bench PROPERTIES EXCLUDE_FROM_ALL ON)
+  endif()
+endif()

@@ -9,10 +9,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/error.h"
@@ -30,19 +29,19 @@ std::string TestDir(const std::string& name) {
   return d.string();
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream(path) << text;
-}
+void WriteText(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
-// The 20 mm trunk with a 1 s breath (0.4 s contraction, 0.4 s relaxation),
-// generated once by `respira phantom trunk`.
+// The 20 mm trunk breathing twice in 1 s (0.5 s breaths: 0.2 s contraction,
+// 0.2 s relaxation, 0.1 s rest), generated once by `respira phantom trunk`.
 const std::string& TrunkScene() {
   static const std::string path = [] {
     const std::string dir = TestDir("trunk");
     std::string out;
-    const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --period-s 1 --contraction-s 0.4 "
-                                                "--relaxation-s 0.4 --duration-s 1 --out '" + dir + "'",
-                                                &out);
+    const int rc = respira::testing::RunRespira(
+        "phantom trunk --mean-edge-m 0.02 --period-s 0.5 --contraction-s 0.2 "
+        "--relaxation-s 0.2 --duration-s 1 --out '" +
+            dir + "'",
+        &out);
     EXPECT_EQ(rc, 0) << out;
     return dir + "/scene.json";
   }();
@@ -76,13 +75,16 @@ struct Param {
   std::string transform = "log";
 };
 
-Json ConfigJson(const std::string& scene, double duration_s, const std::vector<Param>& params, const Json& data) {
-  Json c = {{"format", "respira-calibration"}, {"version", 1}, {"scene", scene},
+Json ConfigJson(const std::string& scene, double duration_s, const std::vector<Param>& params,
+                const Json& data) {
+  Json c = {{"format", "respira-calibration"},
+            {"version", 1},
+            {"scene", scene},
             {"simulation", {{"duration_s", duration_s}, {"time_step_s", 0.001}}}};
   Json ps = Json::array();
   for (const Param& p : params) {
-    Json j = {{"name", p.name}, {"pointers", {p.pointer}}, {"start", p.start}, {"lower", p.lower},
-              {"upper", p.upper}, {"transform", p.transform}};
+    Json j = {{"name", p.name},   {"pointers", {p.pointer}}, {"start", p.start},
+              {"lower", p.lower}, {"upper", p.upper},        {"transform", p.transform}};
     if (!p.mode.empty()) j["mode"] = p.mode;
     ps.push_back(j);
   }
@@ -159,8 +161,9 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   // A pointer that matches nothing.
   Param p = k;
   p.pointer = "/regions/name=lung/k_elasticity_N_per_m";
-  EXPECT_NE(error_of({p}, data).find("/parameters/0/pointers/0: \"/regions/name=lung/k_elasticity_N_per_m\" matches "
-                                     "no number"),
+  EXPECT_NE(error_of({p}, data).find(
+                "/parameters/0/pointers/0: \"/regions/name=lung/k_elasticity_N_per_m\" matches "
+                "no number"),
             std::string::npos)
       << error_of({p}, data);
   // A simulation setting, geometry, a load's timing: not model parameters.
@@ -171,16 +174,19 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   p = {"push", "/loads/0/total_force_N/0", "factor", 1, 0.5, 2};
   EXPECT_NE(error_of({p}, data).find("changes a load"), std::string::npos) << error_of({p}, data);
   p = {"radius", "/loads/0/elements/within_sphere/radius_m", "", 0.0175, 0.0174, 0.0176};
-  EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos) << error_of({p}, data);
+  EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos)
+      << error_of({p}, data);
   p = {"t", "/loads/0/events/1/0", "", 0.1, 0.05, 0.2};
   EXPECT_NE(error_of({p}, data).find("a load"), std::string::npos) << error_of({p}, data);
   // Bounds that exclude the start.
   p = k;
   p.start = 5000;
-  EXPECT_NE(error_of({p}, data).find("/parameters/0/start: the start 5000 is outside the bounds"), std::string::npos);
-  // Two parameters on one number.
-  EXPECT_NE(error_of({k, {"k2", "/regions/0/k_elasticity_N_per_m", "factor", 1, 0.5, 2}}, data).find("already set"),
+  EXPECT_NE(error_of({p}, data).find("/parameters/0/start: the start 5000 is outside the bounds"),
             std::string::npos);
+  // Two parameters on one number.
+  EXPECT_NE(
+      error_of({k, {"k2", "/regions/0/k_elasticity_N_per_m", "factor", 1, 0.5, 2}}, data).find("already set"),
+      std::string::npos);
   // A column the simulation does not have, times outside the run, sigma <= 0.
   Json bad = data;
   bad[0]["columns"] = {{"lungs.volume_m3", 1}};
@@ -190,7 +196,8 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   WriteText(dir + "/late.csv", CurveCsv("sphere.pressure_Pa", {0.0, 0.5}, {0.0, 0.0}));
   bad = data;
   bad[0]["file"] = "late.csv";
-  EXPECT_NE(error_of({k}, bad).find("outside the simulated [0, 0.1] s"), std::string::npos) << error_of({k}, bad);
+  EXPECT_NE(error_of({k}, bad).find("outside the simulated [0, 0.1] s"), std::string::npos)
+      << error_of({k}, bad);
   bad = data;
   bad[0]["sigma"] = 0;
   EXPECT_NE(error_of({k}, bad).find("/data/0/sigma: expected a positive number"), std::string::npos);
@@ -222,17 +229,76 @@ TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDiffere
   ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2}, 1e-4);
 }
 
+TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
+  // The measured loop is the simulated pressure-volume loop of the trunk's
+  // last breath at the truth, sampled every 3rd step: every residual is 0 there;
+  // elsewhere the exact derivatives of the distances match central
+  // differences to 1e-4 at 75% of the points at least (measured: 87%; the distance to a
+  // thin loop has kinks where the closest branch switches, which differences
+  // may straddle).
+  const std::string dir = TestDir("trunk_loop");
+  const double duration = 1.0;
+  const std::vector<Param> params = {TrunkParams(kTruth)[0], TrunkParams(kTruth)[2]};
+  const std::vector<std::string> columns = {"abdomen_compartment.pressure_Pa", "lungs.volume_m3"};
+  double dt = 0;
+  {
+    Calibration probe(Config(dir, ConfigJson(TrunkScene(), duration, params,
+                                             ZeroData(dir, columns, {0.0, duration}, {1.0, 1.0}))));
+    dt = probe.time_step_s();
+  }
+  const int steps = static_cast<int>(std::lround(duration / dt));
+  std::vector<double> t;
+  for (int i = steps / 2; i < steps; i += 3) t.push_back(i * dt);  // the last breath
+  Eigen::VectorXd r;
+  {
+    Calibration curves(
+        Config(dir, ConfigJson(TrunkScene(), duration, params, ZeroData(dir, columns, t, {1.0, 1.0}))));
+    ASSERT_TRUE(curves.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r, nullptr));
+  }
+  const size_t n = t.size();
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << columns[0] << "," << columns[1] << "\n";
+  for (size_t i = 0; i < n; ++i) csv << r(i) << "," << r(n + i) << "\n";
+  WriteText(dir + "/loop.csv", csv.str());
+  const Json data = Json::array({{{"kind", "loop"},
+                                  {"file", "loop.csv"},
+                                  {"x", columns[0]},
+                                  {"y", columns[1]},
+                                  {"sigma_x", 1.0},
+                                  {"sigma_y", 2e-5}}});
+  Calibration fit(Config(dir, ConfigJson(TrunkScene(), duration, params, data)));
+  Eigen::VectorXd r0;
+  ASSERT_TRUE(fit.Residuals({kTruth[0], kTruth[2]}, Derivatives::kCentral, &r0, nullptr));
+  Eigen::Index worst = 0;
+  const double max0 = r0.cwiseAbs().maxCoeff(&worst);
+  EXPECT_LT(max0, 1e-6) << "measured points on the simulated curve; worst point " << worst << " of "
+                        << r0.size() << " at t = " << t[worst] << " s";
+  Eigen::VectorXd re, rc;
+  Eigen::MatrixXd J, Jc;
+  ASSERT_TRUE(fit.Residuals({240, 1.3}, Derivatives::kExact, &re, &J));
+  ASSERT_TRUE(fit.Residuals({240, 1.3}, Derivatives::kCentral, &rc, &Jc));
+  EXPECT_GT(re.norm(), 1.0) << "away from the truth the loop is off";
+  for (int j = 0; j < 2; ++j) {
+    const double scale = Jc.col(j).cwiseAbs().maxCoeff();
+    int agree = 0;
+    for (Eigen::Index i = 0; i < J.rows(); ++i) agree += std::abs(J(i, j) - Jc(i, j)) <= 1e-4 * scale;
+    EXPECT_GE(agree, 0.75 * J.rows())
+        << "parameter " << j << ": exact and central agree on " << agree << " of " << J.rows() << " points";
+  }
+}
+
 // Writes the twin's curves (the simulation at kTruth) with noise of
 // `noise` x each curve's range, and returns the configuration.
 CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::string>& columns, double noise,
-                             const std::vector<double>& start, std::vector<double>* sigma_out = nullptr) {
+                             const std::vector<double>& start, const std::vector<Param>& extra = {}) {
   const double duration = 1.0;
-  const std::vector<double> t = Times(0.0, duration, 51);
+  const std::vector<double> t = Times(0.0, duration, 101);
   const std::vector<double> unit_sigma(columns.size(), 1.0);
   Eigen::VectorXd r;
   {
-    Calibration truth(Config(dir, ConfigJson(TrunkScene(), duration, TrunkParams(kTruth),
-                                             ZeroData(dir, columns, t, unit_sigma))));
+    Calibration truth(Config(
+        dir, ConfigJson(TrunkScene(), duration, TrunkParams(kTruth), ZeroData(dir, columns, t, unit_sigma))));
     EXPECT_TRUE(truth.Residuals(kTruth, Derivatives::kCentral, &r, nullptr));
   }
   std::mt19937_64 rng(7);
@@ -251,8 +317,9 @@ CalibrationConfig TwinConfig(const std::string& dir, const std::vector<std::stri
     WriteText(dir + "/" + f, CurveCsv(columns[k], t, y));
     data.push_back({{"kind", "monitor"}, {"file", f}, {"columns", {{columns[k], 1}}}, {"sigma", s}});
   }
-  if (sigma_out) *sigma_out = sigma;
-  Json c = ConfigJson(TrunkScene(), duration, TrunkParams(start), data);
+  std::vector<Param> params = TrunkParams(start);
+  params.insert(params.end(), extra.begin(), extra.end());
+  Json c = ConfigJson(TrunkScene(), duration, params, data);
   c["solver"] = {{"max_iterations", 25}};
   return Config(dir, c);
 }
@@ -272,13 +339,19 @@ TEST(Calibration, TwinTrunkNoiseFreeRecoversWithinOnePercent) {
 
 TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTheTruth) {
   const std::string dir = TestDir("twin_noisy");
-  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.02, kStart));
+  // The lung volume, the abdominal pressure and one skin point, each with
+  // Gaussian noise of 2% of its range.
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "abdomen_front.y_m"},
+                             0.02, kStart));
   const CalibrationSummary s = fit.Solve();
   std::cout << s.FullReport();
   EXPECT_TRUE(s.converged) << s.message;
   // Noise of 2% of the range at sigma = that noise: the reduced chi-square is near 1.
   EXPECT_GT(s.reduced_chi_square, 0.6);
   EXPECT_LT(s.reduced_chi_square, 1.6);
+  // Two breaths: the block bootstrap over them is reported beside.
+  EXPECT_EQ(s.bootstrap_blocks, 2);
+  EXPECT_GT(s.bootstrap_resamples, 100);
   for (size_t j = 0; j < kTruth.size(); ++j) {
     const ParameterResult& p = s.parameters[j];
     EXPECT_NEAR(p.value / kTruth[j], 1.0, 0.05) << p.name;
@@ -289,24 +362,67 @@ TEST(Calibration, TwinTrunkWithNoiseRecoversWithinFivePercentAndIntervalsCoverTh
 }
 
 TEST(Calibration, TwinTrunkVolumeAloneFlagsWhatItCannotIdentify) {
+  // The lung volume alone, with a fifth parameter it cannot see (the mass of
+  // the fixed spine): the four trunk parameters get intervals that cover the
+  // truth, wider than with the pressure too; the spine mass is flagged, with
+  // no interval.
   const std::string dir = TestDir("twin_volume");
-  Calibration fit(TwinConfig(dir, {"lungs.volume_m3"}, 0.02, kStart));
+  Calibration fit(TwinConfig(dir, {"lungs.volume_m3"}, 0.02, kStart,
+                             {{"spine_mass", "/regions/name=spine/mass_kg", "", 1.0, 0.5, 2.0}}));
   const CalibrationSummary s = fit.Solve();
   std::cout << s.FullReport();
-  int flagged = 0;
+  EXPECT_TRUE(s.converged) << s.message;
   for (size_t j = 0; j < kTruth.size(); ++j) {
     const ParameterResult& p = s.parameters[j];
-    if (!p.identifiable) {
-      ++flagged;
-      EXPECT_FALSE(std::isfinite(p.ci95_lo)) << p.name << ": no interval for an unidentifiable parameter";
-      EXPECT_FALSE(p.note.empty());
-    } else {
-      EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
-      EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
-    }
+    ASSERT_TRUE(p.identifiable) << p.name << ": " << p.note;
+    EXPECT_LE(p.ci95_lo, kTruth[j]) << p.name;
+    EXPECT_GE(p.ci95_hi, kTruth[j]) << p.name;
   }
-  EXPECT_GE(flagged, 1) << "one volume curve cannot determine four trunk parameters";
+  const ParameterResult& spine = s.parameters[4];
+  EXPECT_FALSE(spine.identifiable);
+  EXPECT_FALSE(std::isfinite(spine.ci95_lo)) << "no interval for an unidentifiable parameter";
+  EXPECT_NE(spine.note.find("null space"), std::string::npos) << spine.note;
+  EXPECT_NEAR(spine.value, 1.0, 1e-9) << "the data do not move it";
+  EXPECT_FALSE(s.covariance_ok);
   EXPECT_FALSE(s.IsSolutionUsable());
+}
+
+TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
+  // The noise-free trunk twin through `respira calibrate`: exit 0 and the
+  // outputs; exit 4 when the iterations run out; exit 2 for a bad
+  // configuration.
+  const std::string dir = TestDir("cli");
+  const CalibrationConfig config =
+      TwinConfig(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa"}, 0.0, kStart);
+  std::string out;
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + config.source + "' --out '" + dir + "/out'", &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("CONVERGENCE"), std::string::npos) << out;
+  std::ifstream in(dir + "/out/calibration.json");
+  const Json result = Json::parse(in);
+  EXPECT_EQ(result["termination_type"], "CONVERGENCE");
+  for (size_t j = 0; j < kTruth.size(); ++j)
+    EXPECT_NEAR(result["parameters"][j]["value"].get<double>() / kTruth[j], 1.0, 0.01) << j;
+  EXPECT_GT(result["forward_simulations"]["jet"].get<int>(), 0);
+  EXPECT_EQ(result["data"][0]["rows"].size(), 101u);
+  EXPECT_TRUE(fs::exists(dir + "/out/fitted_scene.json"));
+  EXPECT_TRUE(fs::exists(dir + "/out/run/summary.json"));
+  EXPECT_TRUE(fs::exists(dir + "/out/run/monitors.csv"));
+  out.clear();
+  EXPECT_EQ(respira::testing::RunRespira(
+                "calibrate '" + config.source + "' --max-iterations 1 --out '" + dir + "/out1'", &out),
+            4)
+      << out;
+  EXPECT_NE(out.find("did not converge"), std::string::npos) << out;
+  Json bad = Json::parse(std::ifstream(config.source));
+  bad["scene"] = dir + "/missing.json";
+  WriteText(dir + "/bad.json", bad.dump());
+  out.clear();
+  EXPECT_EQ(respira::testing::RunRespira("calibrate '" + dir + "/bad.json' --out '" + dir + "/out2'", &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("missing.json"), std::string::npos) << out;
 }
 
 }  // namespace
