@@ -495,7 +495,8 @@ RegistrationSummary RegisterInternal(const RegistrationProblem& problem, const R
   auto build = [&]() {
     d.ex = internal::BuildExpressions(m, S, options.graph_spacing_m);
     d.marker_offset.resize(offset_rest.size());
-    for (size_t i = 0; i < offset_rest.size(); ++i) d.marker_offset[i] = S.scale * (S.R * offset_rest[i]);
+    // The marker radius is a physical length in the subject frame: rotated, not scaled.
+    for (size_t i = 0; i < offset_rest.size(); ++i) d.marker_offset[i] = S.R * offset_rest[i];
   };
   if (!ok) {
     summary.termination_type = "failure";
