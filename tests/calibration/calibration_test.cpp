@@ -17,13 +17,18 @@
 #include "respira/data_io/error.h"
 
 namespace respira::calibration {
+#include <unistd.h>
+
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
+// Per process: ctest runs every TEST as its own process, two at a time, and
+// each regenerates the scenes it shares with the other tests of its process.
 std::string TestDir(const std::string& name) {
-  const fs::path d = fs::path(RESPIRA_BINARY_DIR) / "tests" / "calibration_tmp" / name;
+  const fs::path d = fs::path(RESPIRA_BINARY_DIR) / "tests" / "calibration_tmp" /
+                     (name + "_" + std::to_string(static_cast<long>(::getpid())));
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();

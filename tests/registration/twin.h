@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "apps/cli_test_util.h"
 #include "respira/data_io/scene.h"
 #include "respira/registration/registration.h"
@@ -24,12 +26,17 @@ namespace respira::registration::testing {
 // The generic trunk at 20 mm edges, made once per test program by the CLI.
 inline const data_io::Scene& GenericTrunk() {
   static const data_io::Scene scene = [] {
-    const std::string dir = (std::filesystem::temp_directory_path() / "respira_registration_trunk").string();
+    // Per process: ctest runs the tests of this program in parallel processes.
+    const std::string dir = (std::filesystem::temp_directory_path() /
+                             ("respira_registration_trunk_" + std::to_string(static_cast<long>(::getpid()))))
+                                .string();
     std::filesystem::remove_all(dir);
     std::string out;
     const int rc = respira::testing::RunRespira("phantom trunk --mean-edge-m 0.02 --out '" + dir + "'", &out);
     EXPECT_EQ(rc, 0) << out;
-    return data_io::LoadScene(dir + "/scene.json");
+    data_io::Scene scene = data_io::LoadScene(dir + "/scene.json");
+    std::filesystem::remove_all(dir);
+    return scene;
   }();
   return scene;
 }
