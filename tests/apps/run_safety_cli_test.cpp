@@ -172,13 +172,14 @@ TEST_F(RunSafety, ProjectedSizeMatchesWhatIsWritten) {
   EXPECT_EQ(rows, s["outputs"]["monitor_rows"].get<long long>());
   EXPECT_EQ(frames, s["outputs"]["frames"].get<long long>());
   // Each frame is at most the projected (uncompressed) size, and not far below
-  // it (zlib compression, when on, halves it).
+  // it: zlib takes frames to 15-30% (frame 0, at rest with zero velocities,
+  // compresses best: 15% on this sphere).
   uintmax_t frame_bytes = fs::file_size(Path("run/frames/frame_000000.vtp"));
   double projected_frame = 0;
   const size_t up_to = out.find("of up to ", at);
   ASSERT_EQ(std::sscanf(out.c_str() + up_to, "of up to %lf kB", &projected_frame), 1) << out.substr(at, 200);
   EXPECT_LE(frame_bytes, projected_frame * 1e3 * 1.01);
-  EXPECT_GE(frame_bytes, projected_frame * 1e3 * 0.2);
+  EXPECT_GE(frame_bytes, projected_frame * 1e3 * 0.1);
 }
 
 TEST_F(RunSafety, CheckValidatesAndWritesNothing) {
@@ -375,7 +376,7 @@ TEST_F(RunSafety, ImportMriReplacesTheEarlierImport) {
   EXPECT_EQ(Json::parse(Read(Path("dome/summary.json")))["phases"].size(), 1u);
   const Json manifest = Json::parse(Read(Path("dome/.respira_manifest.json")));
   EXPECT_EQ(manifest["files"],
-            Json::parse(R"(["diaphragm_phase00.ply", "diaphragm_phase00.vtp", "summary.json"])"));
+            Json::parse(R"(["diaphragm.pvd", "diaphragm_phase00.ply", "diaphragm_phase00.vtp", "summary.json"])"));
   EXPECT_TRUE(StagingDirs().empty());
 }
 
