@@ -214,6 +214,7 @@ std::string SummaryJson(const sim::Simulator<double>& s, const sim::SimulationSu
                         {"region", r.region.empty() ? json(nullptr) : json(r.region)},
                         {"element", r.element >= 0 ? json(r.element) : json(nullptr)},
                         {"what", r.what},
+                        {"geometric_fold", r.geometric_fold},
                         {"suggested_time_step_s",
                          r.suggested_time_step_s > 0 ? Number(r.suggested_time_step_s) : json(nullptr)}};
   }

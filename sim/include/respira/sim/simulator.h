@@ -82,7 +82,11 @@ struct StopReason {
   std::string region;     // region of the offending element, if any
   Index element = -1;
   std::string what;
-  double suggested_time_step_s = 0.0;
+  double suggested_time_step_s = 0.0;  // 0: none (a smaller time step would not help)
+  // kUnstable only: a layer folded (a layer node jumped, or layer triangles
+  // inverted) rather than the integration going unstable. Layer nodes are
+  // placed from what they follow, so no time step is suggested.
+  bool geometric_fold = false;
 };
 
 struct SimulationSummary {

@@ -201,7 +201,7 @@ bool Simulator<T>::Step() {
   // 3. Constraints: imposed displacements and incompressibility.
   std::string error;
   if (!ProjectConstraints(model_, time_s_ + dt, dt, par, options_.constraints.max_sweeps, &ws_, &error)) {
-    stop_ = StopReason{steps_, time_s_, "", -1, error, 0.0};
+    stop_ = StopReason{steps_, time_s_, "", -1, error, 0.0, false};
     failure_ = TerminationType::kConstraintFailure;
     RestoreStart();
     return false;
@@ -236,43 +236,102 @@ template <typename T>
 bool Simulator<T>::CheckStep() {
   const int n = model_->num_elements();
   const double frac = options_.guard.max_fraction_of_edge;
+  // Layer nodes are placed from the surfaces they follow, not integrated: a
+  // jump of one is a geometric fold (a normal line swinging across a
+  // concave or creased part of the followed surface), which a smaller time
+  // step does not cure. An integrated node moving too far (or any non-finite
+  // value) is a time-step instability; it comes first, since a layer follows
+  // an unstable surface as well.
+  std::vector<int> layer_of(model_->layers.empty() ? 0 : n, -1);
+  for (size_t l = 0; l < model_->layers.size(); ++l)
+    for (Index e : model_->layers[l].nodes) layer_of[e] = static_cast<int>(l);
+  auto fill = [&](int i, const std::string& what, double suggested) {
+    const int r = ws_.region_of_element[i];
+    stop_.step = steps_;
+    stop_.time_s = time_s_;
+    stop_.element = i;
+    stop_.region = r >= 0 ? model_->regions[r].name : "";
+    stop_.what = what;
+    stop_.suggested_time_step_s = suggested;
+    stop_.geometric_fold = suggested == 0.0;
+  };
+  auto moved_text = [&](int i, double moved) {
+    std::ostringstream s;
+    s << "element moved " << moved << " m in one step, more than " << frac << " of its shortest incident edge ("
+      << ws_.shortest_edge_m[i] << " m)";
+    return s.str();
+  };
+  int fold_node = -1;
+  double fold_moved = 0;
   for (int i = 0; i < n; ++i) {
     if (model_->fixed[i]) continue;
-    bool bad = false;
-    std::string what;
+    bool finite = true;
     for (int k = 0; k < 3; ++k)
-      if (!IsFiniteValue(model_->x(k, i)) || !IsFiniteValue(model_->v(k, i))) bad = true;
-    if (bad) {
-      what = "non-finite position or velocity";
-    } else {
-      // Squared lengths: no square root per element on the fast path.
-      double moved2 = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double dk = ValueOf(model_->x(k, i)) - ValueOf(ws_.x_previous(k, i));
-        moved2 += dk * dk;
-      }
-      const double limit = frac * ws_.shortest_edge_m[i];
-      if (moved2 > limit * limit) {
-        const double moved = std::sqrt(moved2);
-        bad = true;
-        std::ostringstream s;
-        s << "element moved " << moved << " m in one step, more than " << frac
-          << " of its shortest incident edge (" << ws_.shortest_edge_m[i] << " m)";
-        what = s.str();
-      }
-    }
-    if (bad) {
-      const int r = ws_.region_of_element[i];
-      stop_.step = steps_;
-      stop_.time_s = time_s_;
-      stop_.element = i;
-      stop_.region = r >= 0 ? model_->regions[r].name : "";
-      stop_.what = what;
-      stop_.suggested_time_step_s = 0.5 * options_.time_step_s;
+      if (!IsFiniteValue(model_->x(k, i)) || !IsFiniteValue(model_->v(k, i))) finite = false;
+    if (!finite) {
+      fill(i, "non-finite position or velocity", 0.5 * options_.time_step_s);
       return false;
     }
+    // Squared lengths: no square root per element on the fast path.
+    double moved2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double dk = ValueOf(model_->x(k, i)) - ValueOf(ws_.x_previous(k, i));
+      moved2 += dk * dk;
+    }
+    const double limit = frac * ws_.shortest_edge_m[i];
+    if (moved2 <= limit * limit) continue;
+    if (!layer_of.empty() && layer_of[i] >= 0) {
+      if (fold_node < 0) fold_node = i, fold_moved = std::sqrt(moved2);
+      continue;
+    }
+    fill(i, moved_text(i, std::sqrt(moved2)), 0.5 * options_.time_step_s);
+    return false;
   }
-  return true;
+  // Inverted layer triangles (normal turned by more than 90 degrees in one step).
+  auto normal = [](const auto& x, const Triangles& F, Eigen::Index f) {
+    Eigen::Vector3d p[3];
+    for (int k = 0; k < 3; ++k)
+      for (int d = 0; d < 3; ++d) p[k](d) = ValueOf(x(d, F(f, k)));
+    return Eigen::Vector3d((p[1] - p[0]).cross(p[2] - p[0]));
+  };
+  int inverted_layer = -1, inverted = 0, inverted_node = -1;
+  for (size_t l = 0; l < model_->layers.size(); ++l) {
+    const Triangles& F = model_->regions[model_->layers[l].region].triangles;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      if (normal(model_->x, F, f).dot(normal(ws_.x_previous, F, f)) < 0) {
+        if (inverted_layer < 0) inverted_layer = static_cast<int>(l), inverted_node = static_cast<int>(F(f, 0));
+        if (inverted_layer == static_cast<int>(l)) ++inverted;
+      }
+  }
+  if (fold_node < 0 && inverted_layer < 0) return true;
+  const int node = fold_node >= 0 ? fold_node : inverted_node;
+  const typename Model<T>::Layer& layer = model_->layers[layer_of[node]];
+  // The regions of the followed triangle this node hangs from.
+  std::vector<std::string> followed;
+  const LayerBinding& b = layer.binding;
+  for (size_t j = 0; j < b.nodes.size(); ++j) {
+    if (b.nodes[j] != node) continue;
+    for (Index c : b.corners[j]) {
+      const int r = ws_.region_of_element[c];
+      if (r >= 0 && std::find(followed.begin(), followed.end(), model_->regions[r].name) == followed.end())
+        followed.push_back(model_->regions[r].name);
+    }
+  }
+  std::ostringstream s;
+  s << "geometric fold of layer '" << model_->regions[layer.region].name << "'";
+  if (!followed.empty()) {
+    s << " (following";
+    for (size_t k = 0; k < followed.size(); ++k) s << (k ? ", '" : " '") << followed[k] << "'";
+    s << ")";
+  }
+  s << ": ";
+  if (fold_node >= 0) s << "layer node " << moved_text(node, fold_moved).substr(std::string("element ").size());
+  if (fold_node >= 0 && inverted_layer >= 0) s << "; ";
+  if (inverted_layer >= 0) s << inverted << " of its triangles inverted in one step";
+  s << ". Layer nodes are placed from the surfaces they follow, not integrated: a smaller time step does not "
+       "help; the followed surface folds under the layer (check its shape, the layer's offset and the loads)";
+  fill(node, s.str(), 0.0);
+  return false;
 }
 
 template <typename T>
@@ -311,7 +370,7 @@ SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>&
   if (termination != TerminationType::kCompleted && termination != TerminationType::kStoppedByObserver &&
       observer && !(options_.monitor_every_n_steps > 0 && steps_ % options_.monitor_every_n_steps == 0))
     observer(*this);
-  if (termination == TerminationType::kUnstable && summary.critical_time_step_s > 0)
+  if (termination == TerminationType::kUnstable && !stop_.geometric_fold && summary.critical_time_step_s > 0)
     stop_.suggested_time_step_s = std::min(stop_.suggested_time_step_s, 0.9 * summary.critical_time_step_s);
   summary.termination_type = termination;
   summary.steps = steps_;
