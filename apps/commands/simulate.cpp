@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -85,6 +86,22 @@ int RunSimulate(const SimulateArgs& a) {
   if (out.empty() && !a.check)
     throw data_io::IoError(a.scene, "/output/directory",
                            "no output directory: pass --out DIR or set \"output\": {\"directory\": ...}");
+  // A run replaces DIR as a whole: with the scene inside DIR (a phantom's DIR
+  // given as --out) the scene and its meshes would be deleted by the swap.
+  if (!out.empty()) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path dir = fs::weakly_canonical(fs::absolute(out), ec);
+    const fs::path scene_path = fs::weakly_canonical(fs::absolute(a.scene), ec);
+    for (fs::path p = scene_path.parent_path(); !ec && !dir.empty(); p = p.parent_path()) {
+      if (p == dir)
+        throw data_io::IoError(out, "",
+                               "holds the scene being run (" + a.scene +
+                                   "), which the run would replace: write the run into a sub-directory, e.g. " +
+                                   (fs::path(out) / "run").string());
+      if (p == p.parent_path()) break;
+    }
+  }
 
   // The number of steps: the duration rounded to whole steps. A run of 0
   // steps is an error; a duration that is not a whole number of steps is run
@@ -187,7 +204,8 @@ int RunSimulate(const SimulateArgs& a) {
                                    "",
                                    -1,
                                    std::string("interrupted by ") + interrupt.SignalName(),
-                                   0.0};
+                                   0.0,
+                                   false};
     summary.message = std::string("interrupted by ") + interrupt.SignalName() + " after " +
                       std::to_string(summary.steps) + " steps";
   }

@@ -74,7 +74,8 @@ void AddBicepsPhantom(CLI::App& phantom, CommandRunner& run) {
     run = [a] {
       a->o.posture = PostureOption(a->posture);
       a->o.progress = TerminalProgress("phantom biceps");
-      return RunPhantom(a->out, [a] { return phantoms::WriteBicepsPhantom(a->o, a->out); });
+      return RunPhantom(a->out,
+                        [a](const std::string& dir) { return phantoms::WriteBicepsPhantom(a->o, dir); });
     };
   });
 }

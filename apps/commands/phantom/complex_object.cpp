@@ -68,7 +68,8 @@ void AddComplexObjectPhantom(CLI::App& phantom, CommandRunner& run) {
     run = [a] {
       a->o.posture = PostureOption(a->posture);
       a->o.progress = TerminalProgress("phantom complex-object");
-      return RunPhantom(a->out, [a] { return phantoms::WriteComplexObjectPhantom(a->o, a->out); });
+      return RunPhantom(
+          a->out, [a](const std::string& dir) { return phantoms::WriteComplexObjectPhantom(a->o, dir); });
     };
   });
 }

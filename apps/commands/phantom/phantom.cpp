@@ -9,10 +9,27 @@
 
 #include "progress.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/run_directory.h"
+#include "version.h"
 
 namespace respira::apps {
 
 namespace phantom {
+
+namespace {
+
+// The options every phantom sub-command shares (AddPhantomCommand adds them),
+// filled by CLI11 while parsing; one process parses one command line.
+struct SharedOptions {
+  std::string model;  // the sub-command, e.g. "sphere"
+  bool force = false;
+};
+SharedOptions& Shared() {
+  static SharedOptions shared;
+  return shared;
+}
+
+}  // namespace
 
 phantoms::Posture PostureOption(const std::string& text) {
   phantoms::Posture posture;
@@ -36,17 +53,25 @@ phantoms::ProgressCallback TerminalProgress(const std::string& label) {
   };
 }
 
-int RunPhantom(const std::string& dir, const std::function<phantoms::PhantomScene()>& write) {
+int RunPhantom(const std::string& dir,
+               const std::function<phantoms::PhantomScene(const std::string&)>& write) {
+  const SharedOptions& shared = Shared();
+  data_io::RunDirectory run_dir(dir,
+                                {shared.force, "respira phantom " + shared.model + " --out '" + dir + "'",
+                                 std::string(kVersion) + " (git " + kGitCommit + ")"});
   phantoms::PhantomScene scene;
   try {
-    scene = write();
+    scene = write(run_dir.staging());
   } catch (const phantoms::OptionError& e) {
     std::string flag = "--" + e.option();
     std::replace(flag.begin(), flag.end(), '_', '-');
     throw data_io::IoError(flag, "", e.problem());
   }
+  run_dir.Commit();
   std::printf("wrote %s/scene.json (time step %g s, %g steps)\n", dir.c_str(), scene.time_step_s,
               scene.steps);
+  for (const std::string& kept : run_dir.kept())
+    std::printf("kept %s/%s (not written by this command)\n", dir.c_str(), kept.c_str());
   std::printf("run it with: respira simulate %s/scene.json --out %s/run\n", dir.c_str(), dir.c_str());
   std::printf("%s\n", scene.summary.c_str());
   return 0;
@@ -71,6 +96,14 @@ void AddPhantomCommand(CLI::App& app, CommandRunner& run) {
       "complex-object, biceps");
   cmd->require_subcommand(1);
   for (PhantomRegistrar add : kPhantoms) add(*cmd, run);
+  // One place for what every phantom shares: --force, and the name for the manifest.
+  for (CLI::App* model : cmd->get_subcommands({})) {
+    model->add_flag("--force", phantom::Shared().force,
+                    "Write into a non-empty --out holding files respira did not write (they are kept, never "
+                    "deleted); without it such a directory is refused. An earlier phantom there is replaced "
+                    "as a whole; a respira run inside it (e.g. DIR/run) is kept");
+    model->preparse_callback([model](std::size_t) { phantom::Shared().model = model->get_name(); });
+  }
 }
 
 }  // namespace respira::apps

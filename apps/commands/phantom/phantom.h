@@ -23,10 +23,16 @@ phantoms::Posture PostureOption(const std::string& text);
 // one when stderr is not a terminal.
 phantoms::ProgressCallback TerminalProgress(const std::string& label);
 
-// Runs write() (a phantoms::Write*Phantom call), turning an OptionError into
-// a data_io::IoError that names the command-line flag of the option
-// (mean_edge_m -> --mean-edge-m), and prints what was written. Returns 0.
-int RunPhantom(const std::string& dir, const std::function<phantoms::PhantomScene()>& write);
+// Writes a phantom into `dir` by the output-directory policy of every respira
+// run (data_io::RunDirectory): write(staging) (a phantoms::Write*Phantom call)
+// fills a staging directory that replaces `dir` as a whole at the end, with a
+// manifest; a non-empty `dir` holding files respira did not write is refused
+// unless --force (added to every phantom sub-command by AddPhantomCommand),
+// and a respira run inside it (`simulate ... --out DIR/run`) is kept. Turns an
+// OptionError into a data_io::IoError that names the command-line flag of the
+// option (mean_edge_m -> --mean-edge-m), and prints what was written. Returns 0.
+int RunPhantom(const std::string& dir,
+               const std::function<phantoms::PhantomScene(const std::string&)>& write);
 
 // The phantoms, one file each.
 void AddSpherePhantom(CLI::App& phantom, CommandRunner& run);         // sphere.cpp

@@ -43,7 +43,7 @@ void AddRbcPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       a->o.progress = TerminalProgress("phantom rbc");
-      return RunPhantom(a->out, [a] { return phantoms::WriteRbcPhantom(a->o, a->out); });
+      return RunPhantom(a->out, [a](const std::string& dir) { return phantoms::WriteRbcPhantom(a->o, dir); });
     };
   });
 }

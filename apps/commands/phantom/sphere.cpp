@@ -36,7 +36,8 @@ void AddSpherePhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       a->o.progress = TerminalProgress("phantom sphere");
-      return RunPhantom(a->out, [a] { return phantoms::WriteSpherePhantom(a->o, a->out); });
+      return RunPhantom(a->out,
+                        [a](const std::string& dir) { return phantoms::WriteSpherePhantom(a->o, dir); });
     };
   });
 }

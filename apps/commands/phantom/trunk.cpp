@@ -79,7 +79,8 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
     run = [a] {
       a->o.posture = PostureOption(a->posture);
       a->o.progress = TerminalProgress("phantom trunk");
-      return RunPhantom(a->out, [a] { return phantoms::WriteTrunkPhantom(a->o, a->out).scene; });
+      return RunPhantom(a->out,
+                        [a](const std::string& dir) { return phantoms::WriteTrunkPhantom(a->o, dir).scene; });
     };
   });
 }

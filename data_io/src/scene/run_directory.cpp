@@ -74,6 +74,31 @@ std::vector<std::string> Foreign(const fs::path& dir, const std::vector<std::str
   return foreign;
 }
 
+// A folder of DIR that is itself a respira run, known by its own valid
+// manifest (`respira simulate DIR/scene.json --out DIR/run` into a phantom's
+// DIR), or the staging directory of one. It is respira's, so it does not make
+// DIR "foreign"; but this command did not write it, so it is kept, not deleted.
+bool IsNestedRun(const fs::path& p) {
+  std::error_code ec;
+  if (!fs::is_directory(fs::symlink_status(p, ec))) return false;
+  if (fs::is_regular_file(p / kStagingMarker, ec)) return true;
+  if (!fs::is_regular_file(p / RunDirectory::kManifestName, ec)) return false;
+  try {
+    RunDirectory::ManifestFiles(p.string());
+    return true;
+  } catch (const IoError&) {
+    return false;  // a malformed manifest proves nothing: foreign
+  }
+}
+
+// Splits the foreign entries of `dir` into nested respira runs and the rest.
+std::vector<std::string> WithoutNestedRuns(const fs::path& dir, const std::vector<std::string>& foreign) {
+  std::vector<std::string> rest;
+  for (const std::string& f : foreign)
+    if (!IsNestedRun(dir / f)) rest.push_back(f);
+  return rest;
+}
+
 std::string FirstFew(const std::vector<std::string>& names) {
   std::string s;
   for (size_t i = 0; i < names.size() && i < 3; ++i) s += (i ? ", '" : "'") + names[i] + "'";
@@ -169,7 +194,7 @@ std::vector<std::string> RunDirectory::Check(const std::string& directory, bool 
       // Forced: the manifest is not trusted, so everything is foreign (kept).
     }
   }
-  const std::vector<std::string> foreign = Foreign(dir, files);
+  const std::vector<std::string> foreign = WithoutNestedRuns(dir, Foreign(dir, files));
   if (!force && !foreign.empty()) {
     const std::string advice =
         ": refusing to write a run into it (choose a new or empty directory, or pass --force to write the "
@@ -231,8 +256,8 @@ void RunDirectory::Commit() {
     committed_ = true;
     return;
   }
-  // 2. Foreign entries (only with force: Check refused them otherwise) move
-  //    into the new run, so that the swap keeps them.
+  // 2. Foreign entries (only with force: Check refused them otherwise) and
+  //    nested respira runs move into the new run, so that the swap keeps them.
   std::vector<std::string> old_files;
   try {
     old_files = ManifestFiles(directory_);
@@ -240,7 +265,7 @@ void RunDirectory::Commit() {
     if (!options_.force) throw;
   }
   const std::vector<std::string> foreign = Foreign(dir, old_files);
-  if (!foreign.empty() && !options_.force)
+  if (!options_.force && !WithoutNestedRuns(dir, foreign).empty())
     throw IoError(directory_, "",
                   "files respira did not write appeared during the run (" + FirstFew(foreign) +
                       "); the run is left in " + staging_);

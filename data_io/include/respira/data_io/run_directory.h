@@ -21,6 +21,11 @@
 //     and lists them in kept();
 //   - the earlier run's files (those in its manifest) are deleted after the
 //     swap, and so are the folders they leave empty.
+//   - a folder of DIR that is itself a respira run (its own valid manifest, or
+//     a staging marker), e.g. `simulate DIR/scene.json --out DIR/run` beside a
+//     phantom in DIR, is respira's and not foreign (no refusal, no --force
+//     needed), yet not this command's: Commit keeps it like a foreign entry
+//     (listed in kept()), it is never deleted.
 // Staging directories are named ".NAME.respira-staging-PID" and hold a marker
 // file; one left by a crashed run (marker present, process gone) is removed
 // when the next run into DIR starts. Nothing without the marker is removed.
@@ -55,12 +60,13 @@ class RunDirectory {
   // staging directory in as DIR. Throws IoError (then DIR is as before).
   void Commit();
   bool committed() const { return committed_; }
-  // Foreign entries of DIR that Commit kept (relative paths, as now in DIR).
+  // Foreign entries and nested runs of DIR that Commit kept (relative paths, as now in DIR).
   const std::vector<std::string>& kept() const { return kept_; }
 
   // What a run into `directory` would meet, without touching anything:
   // throws IoError if it would be refused (see the header comment); returns
-  // the foreign entries (relative paths) that `force` would keep.
+  // the foreign entries (relative paths) that `force` would keep (nested
+  // respira runs, kept without `force`, are not listed).
   static std::vector<std::string> Check(const std::string& directory, bool force);
 
   // The files listed by DIR's manifest (relative paths, sorted); empty if
