@@ -83,8 +83,8 @@ struct StopReason {
   Index element = -1;
   std::string what;
   double suggested_time_step_s = 0.0;  // 0: none (a smaller time step would not help)
-  // kUnstable only: a layer folded (a layer node jumped, or layer triangles
-  // inverted) rather than the integration going unstable. Layer nodes are
+  // kUnstable only: a layer folded (a layer node jumped; `what` counts the
+  // layer's triangles that inverted) rather than the integration going unstable. Layer nodes are
   // placed from what they follow, so no time step is suggested.
   bool geometric_fold = false;
 };

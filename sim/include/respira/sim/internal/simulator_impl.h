@@ -237,7 +237,7 @@ bool Simulator<T>::CheckStep() {
   const int n = model_->num_elements();
   const double frac = options_.guard.max_fraction_of_edge;
   // Layer nodes are placed from the surfaces they follow, not integrated: a
-  // jump of one is a geometric fold (a normal line swinging across a
+  // jump of one (more than the same fraction of its edge) is a geometric fold (a normal line swinging across a
   // concave or creased part of the followed surface), which a smaller time
   // step does not cure. An integrated node moving too far (or any non-finite
   // value) is a time-step instability; it comes first, since a layer follows
@@ -287,24 +287,22 @@ bool Simulator<T>::CheckStep() {
     fill(i, moved_text(i, std::sqrt(moved2)), 0.5 * options_.time_step_s);
     return false;
   }
-  // Inverted layer triangles (normal turned by more than 90 degrees in one step).
+  if (fold_node < 0) return true;
+  const int node = fold_node;
+  // Its layer's triangles that inverted (normal turned by more than 90 degrees)
+  // in this step, as evidence of the fold. Not a reason to stop on its own:
+  // a near-degenerate layer triangle flips on round-off (the twin trunk of
+  // tests/calibration has such triangles and never jumps).
   auto normal = [](const auto& x, const Triangles& F, Eigen::Index f) {
     Eigen::Vector3d p[3];
     for (int k = 0; k < 3; ++k)
       for (int d = 0; d < 3; ++d) p[k](d) = ValueOf(x(d, F(f, k)));
     return Eigen::Vector3d((p[1] - p[0]).cross(p[2] - p[0]));
   };
-  int inverted_layer = -1, inverted = 0, inverted_node = -1;
-  for (size_t l = 0; l < model_->layers.size(); ++l) {
-    const Triangles& F = model_->regions[model_->layers[l].region].triangles;
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      if (normal(model_->x, F, f).dot(normal(ws_.x_previous, F, f)) < 0) {
-        if (inverted_layer < 0) inverted_layer = static_cast<int>(l), inverted_node = static_cast<int>(F(f, 0));
-        if (inverted_layer == static_cast<int>(l)) ++inverted;
-      }
-  }
-  if (fold_node < 0 && inverted_layer < 0) return true;
-  const int node = fold_node >= 0 ? fold_node : inverted_node;
+  int inverted = 0;
+  const Triangles& LF = model_->regions[model_->layers[layer_of[node]].region].triangles;
+  for (Eigen::Index f = 0; f < LF.rows(); ++f)
+    if (normal(model_->x, LF, f).dot(normal(ws_.x_previous, LF, f)) < 0) ++inverted;
   const typename Model<T>::Layer& layer = model_->layers[layer_of[node]];
   // The regions of the followed triangle this node hangs from.
   std::vector<std::string> followed;
@@ -325,9 +323,8 @@ bool Simulator<T>::CheckStep() {
     s << ")";
   }
   s << ": ";
-  if (fold_node >= 0) s << "layer node " << moved_text(node, fold_moved).substr(std::string("element ").size());
-  if (fold_node >= 0 && inverted_layer >= 0) s << "; ";
-  if (inverted_layer >= 0) s << inverted << " of its triangles inverted in one step";
+  s << "layer node " << moved_text(node, fold_moved).substr(std::string("element ").size());
+  if (inverted > 0) s << "; " << inverted << " of the layer's triangles inverted in this step";
   s << ". Layer nodes are placed from the surfaces they follow, not integrated: a smaller time step does not "
        "help; the followed surface folds under the layer (check its shape, the layer's offset and the loads)";
   fill(node, s.str(), 0.0);
