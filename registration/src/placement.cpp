@@ -27,29 +27,6 @@ using data_io::scene_internal::Node;
 constexpr const char* kFormat = "respira-marker-placement";
 constexpr int kVersion = 1;
 
-// nlohmann keeps the last of two equal keys silently: reject them, as the
-// scene loader does.
-Json ParseStrictJson(const std::string& text, const std::string& name) {
-  std::vector<std::set<std::string>> keys;
-  std::string duplicate;
-  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
-    if (event == Json::parse_event_t::object_start) keys.emplace_back();
-    if (event == Json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
-    if (event == Json::parse_event_t::key && !keys.empty() &&
-        !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty())
-      duplicate = parsed.get<std::string>();
-    return true;
-  };
-  Json j;
-  try {
-    j = Json::parse(text, callback);
-  } catch (const Json::exception& e) {
-    throw IoError(name, "", std::string("invalid JSON: ") + e.what());
-  }
-  if (!duplicate.empty()) throw IoError(name, "", "duplicate key \"" + duplicate + "\" in an object");
-  return j;
-}
-
 std::string RegionList(const sim::Model<double>& model) {
   std::string s;
   for (const auto& r : model.regions) s += (s.empty() ? "" : ", ") + r.name;
@@ -59,7 +36,7 @@ std::string RegionList(const sim::Model<double>& model) {
 }  // namespace
 
 PlacementMap ParsePlacementMap(const std::string& json_text, const std::string& name) {
-  const Json j = ParseStrictJson(json_text, name);
+  const Json j = data_io::scene_internal::ParseJson(json_text, name);  // strict: duplicate keys refused
   const Node root(j, "", &name);
   root.Keys({"format", "version", "description", "markers"});
   const Node format = root.Required("format");
