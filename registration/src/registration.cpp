@@ -337,17 +337,7 @@ void CheckBounds(const sim::Model<double>& m, const RegistrationResult& r, const
     st->message += Fmt("; inlier marker RMS %.2f mm above %.1f sigma (%.2f mm)", 1e3 * st->markers.rms_m,
                        o.poor_fit_sigma, 1e3 * o.poor_fit_sigma * o.marker_sigma_m);
   }
-  double worst_gap = 0;
-  for (const sim::Joint& j : m.joints) {
-    auto world = [&](int body, const Eigen::Vector3d& a) -> Eigen::Vector3d {
-      if (body < 0) return r.similarity.topLeftCorner<3, 3>() * a + r.similarity.topRightCorner<3, 1>();
-      const auto& B = m.rigid_bodies[body];
-      const Eigen::Vector3d rest = B.centre_m + B.orientation * a;
-      return r.rigid_pose[body].topLeftCorner<3, 3>() * rest + r.rigid_pose[body].topRightCorner<3, 1>();
-    };
-    worst_gap =
-        std::max(worst_gap, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
-  }
+  const double worst_gap = MaxJointGap(m, r);
   if (worst_gap > o.joint_gap_max_m) {
     st->termination_type = Worse(st->termination_type, "poor_fit");
     st->message +=

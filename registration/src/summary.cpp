@@ -38,6 +38,20 @@ bool RegistrationOptions::IsValid(std::string* error) const {
   return true;
 }
 
+double MaxJointGap(const sim::Model<double>& m, const RegistrationResult& r) {
+  double worst = 0;
+  for (const sim::Joint& j : m.joints) {
+    auto world = [&](int body, const Eigen::Vector3d& a) -> Eigen::Vector3d {
+      if (body < 0) return r.similarity.topLeftCorner<3, 3>() * a + r.similarity.topRightCorner<3, 1>();
+      const auto& B = m.rigid_bodies[body];
+      const Eigen::Vector3d rest = B.centre_m + B.orientation * a;
+      return r.rigid_pose[body].topLeftCorner<3, 3>() * rest + r.rigid_pose[body].topRightCorner<3, 1>();
+    };
+    worst = std::max(worst, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
+  }
+  return worst;
+}
+
 ResidualStats ComputeResidualStats(const std::vector<double>& d) {
   ResidualStats s;
   s.count = static_cast<int>(d.size());

@@ -10,20 +10,6 @@
 namespace respira::registration::testing {
 namespace {
 
-double JointGapMax(const sim::Model<double>& m, const RegistrationResult& r) {
-  double worst = 0;
-  for (const sim::Joint& j : m.joints) {
-    auto world = [&](int body, const Eigen::Vector3d& a) -> Eigen::Vector3d {
-      if (body < 0) return r.similarity.topLeftCorner<3, 3>() * a + r.similarity.topRightCorner<3, 1>();
-      const auto& B = m.rigid_bodies[body];
-      const Eigen::Vector3d rest = B.centre_m + B.orientation * a;
-      return r.rigid_pose[body].topLeftCorner<3, 3>() * rest + r.rigid_pose[body].topRightCorner<3, 1>();
-    };
-    worst = std::max(worst, (world(j.body_a, j.anchor_a_body_m) - world(j.body_b, j.anchor_b_body_m)).norm());
-  }
-  return worst;
-}
-
 TEST(Twin, NoiseFreeRibRotationsRecovered) {
   const sim::Model<double>& m = GenericTrunk().model;
   SubjectOptions so;
@@ -101,7 +87,7 @@ TEST(Twin, NoisyMarkersAndDome) {
   EXPECT_LE(E.rib_worst_m, 6e-3);
   EXPECT_LE(E.dome_mean_m, 1e-3);
   EXPECT_LE(E.dome_p95_m, 2.5e-3);
-  const double gap = JointGapMax(m, run.result);
+  const double gap = MaxJointGap(m, run.result);
   std::printf("joints: worst gap %.3f mm\n", 1e3 * gap);
   EXPECT_LE(gap, 1e-3);
   EXPECT_GE(G.skin_near_rms_m, 5 * E.skin_near_rms_m);

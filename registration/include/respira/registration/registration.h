@@ -184,6 +184,11 @@ struct RegistrationResult {
   sim::Matrix3X<double> deformation_m;
 };
 
+// The widest joint of the registered model (m): the distance between each
+// joint's two anchors, each carried by its body's rigid_pose (the world side
+// by the similarity). The piecewise stage bounds it by joint_gap_max_m.
+double MaxJointGap(const sim::Model<double>& model, const RegistrationResult& result);
+
 struct RegistrationSummary {
   std::string termination_type = "failure";  // "converged", "no_convergence", "poor_fit", "failure"
   std::string message;
