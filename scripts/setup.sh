@@ -11,6 +11,9 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev libtbb-dev
   libnanoflann-dev                  # k-d trees of the registration (header-only)
   python3 python3-nibabel python3-numpy   # reference reader for the NIfTI benchmark
+  libssl-dev                        # SHA-256 of a fit's inputs (provenance.json)
+  chromium                          # the report test renders report.html headless
+  parallel                          # cohorts of fits on a workstation (GNU parallel)
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
