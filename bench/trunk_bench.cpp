@@ -10,6 +10,9 @@
 // Arguments: mean edge in mm (10 = default trunk, 20 = coarse).
 #include <benchmark/benchmark.h>
 
+#include <time.h>
+
+#include <chrono>
 #include <map>
 
 #include "respira/data_io/scene.h"
@@ -17,6 +20,12 @@
 #include "respira/sim/simulator.h"
 
 namespace {
+
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 // The scene for a mean edge of `edge_mm`, built once per process.
 const respira::data_io::Scene& TrunkScene(int edge_mm) {
@@ -35,10 +44,14 @@ void BM_TrunkStep(benchmark::State& state) {
   options.threads = 1;
   options.guard.estimate_critical_time_step = false;
   respira::sim::Simulator<double> simulator(&model, options);
-  double wall_s = 0;
+  double wall_s = 0, cpu_s = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    if (!simulator.Step()) state.SkipWithError("step failed");
+    const double c0 = ThreadCpuSeconds();
+    // Sampled as Run samples with the default monitor interval (10 steps)
+    // and no frames: layers are placed in those steps only.
+    if (!simulator.Step(/*sampled=*/(simulator.steps() + 1) % 10 == 0)) state.SkipWithError("step failed");
+    cpu_s += ThreadCpuSeconds() - c0;
     wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   const double steps = static_cast<double>(state.iterations());
@@ -47,6 +60,9 @@ void BM_TrunkStep(benchmark::State& state) {
   state.counters["steps_per_s"] = steps / wall_s;
   // Simulated seconds per wall-clock second (>= 2: the target).
   state.counters["real_time_ratio"] = steps * options.time_step_s / wall_s;
+  // The same from this thread's CPU time: on a loaded machine wall time
+  // also measures the other processes.
+  state.counters["cpu_time_ratio"] = steps * options.time_step_s / cpu_s;
 }
 
 }  // namespace

@@ -120,7 +120,12 @@ class Simulator {
 
   // One step (the four parts). Returns false if the step failed; then
   // stop_reason() says why and the model holds the last good state.
-  bool Step();
+  // sampled = false: the caller will not read this step's state; layers that
+  // nothing in the step reads are then not placed (their nodes keep their
+  // last placement until a sampled step, which places them bitwise as if
+  // they had been placed in every step). Run samples exactly the steps after
+  // which it calls its observer.
+  bool Step(bool sampled = true);
   // Steps until duration_s, calling the observer as described above.
   SimulationSummary Run(const std::function<bool(const Simulator&)>& observer = {});
 
@@ -157,7 +162,10 @@ class Simulator {
 
  private:
   bool CheckStep();
-  void RestoreStart();  // undo a failed step
+  void MakeNodeLists();                 // StepWorkspace's per-node pass lists
+  void SaveStart(bool sampled);         // the state RestoreStart restores
+  void RestoreStart();                  // undo a failed step
+  void PlaceStaleLayers();              // lazy layers not placed since the positions changed
   Model<T>* model_;
   SimulationOptions options_;
   mutable StepWorkspace<T> ws_;

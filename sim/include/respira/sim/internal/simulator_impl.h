@@ -60,6 +60,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
       throw std::invalid_argument("Model: element " + std::to_string(i) + " has no positive mass");
     if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
   }
+  MakeNodeLists();
   // A compartment none of whose elements can move keeps its volume by itself,
   // and its projection has nothing to move (it used to fail at step 0 with
   // "no real solution"): a modelling error, named here.
@@ -156,6 +157,66 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
 }
 
 template <typename T>
+void Simulator<T>::MakeNodeLists() {
+  const int n = model_->num_elements();
+  std::vector<uint8_t> layer_node(n, 0), needs_force(n, 0), read(n, 0);
+  for (const auto& layer : model_->layers)
+    for (Index e : layer.nodes) layer_node.at(e) = 1;
+  bool read_all = false;  // a target function may read any element
+  auto both = [&](Index e) { needs_force.at(e) = read.at(e) = 1; };
+  for (const Region<T>& r : model_->regions) {
+    if ((r.kind != RegionKind::kElastic && r.kind != RegionKind::kMuscular) || r.memory.ring_offset.empty()) continue;
+    for (Index e : r.elements) both(e);
+    for (Index e : r.memory.ring) read.at(e) = 1;
+  }
+  for (const RigidBody<T>& b : model_->rigid_bodies)
+    for (Index e : b.elements) needs_force.at(e) = 1;
+  for (const ElasticLink<T>& l : model_->links) {
+    both(l.element);
+    for (Index e : l.corners) both(e);
+  }
+  for (const LinearActuator<T>& a : model_->actuators) {
+    both(a.element);
+    if (a.target_kind == LinearActuator<T>::TargetKind::kElement) both(a.target_element);
+    if (a.target_kind == LinearActuator<T>::TargetKind::kFunction) read_all = true;
+  }
+  for (const LocalForce& lf : model_->local_forces)
+    for (Index e : lf.elements) needs_force.at(e) = 1;
+  for (const PressureLoad& pl : model_->pressure_loads)
+    for (Eigen::Index f = 0; f < pl.triangles.rows(); ++f)
+      for (int k = 0; k < 3; ++k) both(pl.triangles(f, k));
+  for (const MuscleContraction<T>& mc : model_->muscles)
+    for (const auto& [i, j] : mc.fibres.segments) both(i), both(j);
+  for (const auto& c : model_->compartments)
+    for (Index e : c.vertices) read.at(e) = 1;
+  for (const auto& pair : model_->contacts) {
+    for (Index e : pair.elements) read.at(e) = 1;
+    for (Eigen::Index f = 0; f < pair.surface.rows(); ++f)
+      for (int k = 0; k < 3; ++k) read.at(pair.surface(f, k)) = 1;
+  }
+  for (const auto& layer : model_->layers)
+    for (Index e : layer.binding.followed_vertices) read.at(e) = 1;
+  ws_.integrated.clear();
+  ws_.placed.clear();
+  ws_.force_elements.clear();
+  for (int i = 0; i < n; ++i) {
+    if (!ws_.pinned[i]) ws_.integrated.push_back(i);
+    if (ws_.imposed[i] && !layer_node[i]) ws_.placed.push_back(i);
+    if (needs_force[i] || !ws_.pinned[i]) ws_.force_elements.push_back(i);
+  }
+  const size_t nl = model_->layers.size();
+  ws_.layer_lazy.assign(nl, 0);
+  ws_.layer_fresh.assign(nl, 1);  // the first step places every layer (a full step)
+  ws_.layer_placed_now.assign(nl, 0);
+  for (size_t l = 0; l < nl; ++l) {
+    bool lazy = !read_all;
+    for (Index e : model_->layers[l].nodes) lazy = lazy && !read[e];
+    ws_.layer_lazy[l] = lazy;
+  }
+  ws_.node_lists = true;
+}
+
+template <typename T>
 Eigen::Quaterniond Simulator<T>::JointRelativeRotation(const Joint& j) const {
   auto orientation = [&](int body) -> Eigen::Quaterniond {
     if (body < 0) return Eigen::Quaterniond::Identity();  // the world
@@ -180,10 +241,10 @@ double Simulator<T>::JointAngle(int joint) const {
 }
 
 template <typename T>
-bool Simulator<T>::Step() {
+bool Simulator<T>::Step(bool sampled) {
   const double dt = options_.time_step_s;
   const ParallelOptions par{options_.threads, options_.parallel_min_items};
-  ws_.v_previous = model_->v;  // restored if the step fails (no allocation: same size)
+  SaveStart(sampled);
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
@@ -223,12 +284,61 @@ bool Simulator<T>::Step() {
 }
 
 template <typename T>
+void Simulator<T>::SaveStart(bool sampled) {
+  // The state restored if the step fails (no allocation: same sizes). With
+  // the node lists, IntegrateUnconstrained saves the integrated elements;
+  // here the placed ones and the layers placed from the current positions
+  // (the others have not moved, or are re-placed before they are read).
+  ws_.full_step = !ws_.node_lists || steps_ == 0;
+  ws_.sampled = sampled;
+  std::fill(ws_.layer_placed_now.begin(), ws_.layer_placed_now.end(), 0);
+  if (ws_.full_step) {
+    ws_.x_previous = model_->x;
+    ws_.v_previous = model_->v;
+    return;
+  }
+  auto save = [&](Index e) {
+    ws_.x_previous.col(e) = model_->x.col(e);
+    ws_.v_previous.col(e) = model_->v.col(e);
+  };
+  for (Index e : ws_.placed) save(e);
+  for (size_t l = 0; l < model_->layers.size(); ++l)
+    if (ws_.layer_fresh[l] || !ws_.layer_lazy[l])
+      for (Index e : model_->layers[l].nodes) save(e);
+}
+
+template <typename T>
 void Simulator<T>::RestoreStart() {
-  model_->x = ws_.x_previous;
-  model_->v = ws_.v_previous;
+  if (ws_.full_step) {
+    model_->x = ws_.x_previous;
+    model_->v = ws_.v_previous;
+  } else {
+    auto restore = [&](Index e) {
+      model_->x.col(e) = ws_.x_previous.col(e);
+      model_->v.col(e) = ws_.v_previous.col(e);
+    };
+    for (Index e : ws_.integrated) restore(e);
+    for (Index e : ws_.placed) restore(e);
+    // A lazy layer placed in this step only: its velocity is that of its
+    // last placement before.
+    for (size_t l = 0; l < model_->layers.size(); ++l)
+      if (ws_.layer_placed_now[l] || !ws_.layer_lazy[l])
+        for (Index e : model_->layers[l].nodes) restore(e);
+  }
   for (size_t b = 0; b < ws_.rigid_centre_previous.size() && b < model_->rigid_bodies.size(); ++b) {
     model_->rigid_bodies[b].centre_m = ws_.rigid_centre_previous[b];
     model_->rigid_bodies[b].orientation = ws_.rigid_orientation_previous[b];
+  }
+}
+
+template <typename T>
+void Simulator<T>::PlaceStaleLayers() {
+  const ParallelOptions par{options_.threads, options_.parallel_min_items};
+  for (size_t l = 0; l < model_->layers.size(); ++l) {
+    if (!ws_.node_lists || ws_.layer_fresh[l]) continue;
+    const auto& layer = model_->layers[l];
+    PlaceLayer(model_->x, layer.binding, layer.nodes, &model_->x, &ws_.layer_scratch[l], par);
+    ws_.layer_fresh[l] = 1;
   }
 }
 
@@ -265,6 +375,10 @@ bool Simulator<T>::CheckStep() {
   double fold_moved = 0;
   for (int i = 0; i < n; ++i) {
     if (model_->fixed[i]) continue;
+    // A lazy layer not placed in this step has not moved.
+    if (!layer_of.empty() && layer_of[i] >= 0 && !ws_.full_step && ws_.node_lists &&
+        !ws_.layer_placed_now[layer_of[i]])
+      continue;
     bool finite = true;
     for (int k = 0; k < 3; ++k)
       if (!IsFiniteValue(model_->x(k, i)) || !IsFiniteValue(model_->v(k, i))) finite = false;
@@ -351,7 +465,10 @@ SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>&
   TerminationType termination = TerminationType::kCompleted;
   while (keep_going && steps_ < total) {
     const auto t0 = std::chrono::steady_clock::now();
-    const bool ok = Step();
+    // Sampled: the observer is called after this step, or it is the last.
+    const int64_t next = steps_ + 1;
+    const bool ok = Step(next == total || (observer && options_.monitor_every_n_steps > 0 &&
+                                           next % options_.monitor_every_n_steps == 0));
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!ok) {
       termination = failure_;
@@ -365,8 +482,11 @@ SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>&
   // After a failure the model holds the last good state: let the observer
   // record it, unless it was just recorded.
   if (termination != TerminationType::kCompleted && termination != TerminationType::kStoppedByObserver &&
-      observer && !(options_.monitor_every_n_steps > 0 && steps_ % options_.monitor_every_n_steps == 0))
+      observer && !(options_.monitor_every_n_steps > 0 && steps_ % options_.monitor_every_n_steps == 0)) {
+    PlaceStaleLayers();
     observer(*this);
+  }
+  PlaceStaleLayers();  // the caller reads the final state
   if (termination == TerminationType::kUnstable && !stop_.geometric_fold && summary.critical_time_step_s > 0)
     stop_.suggested_time_step_s = std::min(stop_.suggested_time_step_s, 0.9 * summary.critical_time_step_s);
   summary.termination_type = termination;

@@ -65,11 +65,26 @@ bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, St
     }
   };
   int suspect = 0;
-  if (par.threads > 1 && n >= par.min_items) {
+  auto over = [&](int count, const auto& element) {
+    if (par.threads > 1 && count >= par.min_items) {
 #pragma omp parallel for schedule(static) num_threads(par.threads) reduction(| : suspect)
-    for (int i = 0; i < n; ++i) suspect |= body(i);
+      for (int k = 0; k < count; ++k) suspect |= body(element(k));
+    } else {
+      for (int k = 0; k < count; ++k) suspect |= body(element(k));
+    }
+  };
+  if (!ws->node_lists || ws->full_step) {
+    over(n, [](int i) { return i; });
   } else {
-    for (int i = 0; i < n; ++i) suspect |= body(i);
+    // The elements that can have moved: integrated, placed, and the nodes of
+    // the layers placed in this step (fixed ones keep v = 0 from the first).
+    for (const std::vector<int32_t>* list : {&ws->integrated, &ws->placed})
+      over(static_cast<int>(list->size()), [list](int k) { return (*list)[k]; });
+    for (size_t l = 0; l < model->layers.size(); ++l) {
+      if (!ws->layer_placed_now[l]) continue;
+      const std::vector<Index>& nodes = model->layers[l].nodes;
+      over(static_cast<int>(nodes.size()), [&nodes](int k) { return static_cast<int>(nodes[k]); });
+    }
   }
   return !(screen && suspect);
 }

@@ -135,14 +135,21 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
                    double t_s, const ParallelOptions& par, bool include_damping, StepWorkspace<T>* ws) {
   Matrix3X<T>& f = ws->force;
   const int n = model.num_elements();
-  // Force fields and the viscous medium: F = m g - c v.
-  internal::ParallelFor(n, par, [&](int i) {
+  // Force fields and the viscous medium: F = m g - c v. With the node lists
+  // only on the elements whose force is read (the others keep 0).
+  auto field = [&](int i) {
     // Gravity on a rigid body acts on its mass at its centre (rigid_step.h).
     const bool rigid = !ws->rigid_owner.empty() && ws->rigid_owner[i] >= 0;
     Vec3<T> fi = rigid ? Vec3<T>::Zero() : Vec3<T>(model.mass_kg[i] * model.gravity_m_per_s2);
     if (include_damping) fi -= model.damping_N_s_per_m[i] * v_est.col(i);
     f.col(i) = fi;
-  });
+  };
+  if (ws->node_lists) {
+    const std::vector<int32_t>& list = ws->force_elements;
+    internal::ParallelFor(static_cast<int>(list.size()), par, [&](int k) { field(list[k]); });
+  } else {
+    internal::ParallelFor(n, par, field);
+  }
   // Locally applied forces, known in intensity and direction at any time.
   for (const LocalForce& lf : model.local_forces) {
     const T s = T(lf.factor(t_s));

@@ -12,6 +12,7 @@
 // Velocity-dependent forces (the viscous medium) are evaluated with the
 // prediction v_n ~ v_{n-1/2} + dt/2 a_{n-1}, whose O(dt^2) error keeps the
 // scheme second order.
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/step/workspace.h"
 
 namespace respira::sim {
@@ -25,29 +26,42 @@ const Matrix3X<T>& VelocityForForces(const Model<T>& model, IntegratorType integ
   return *scratch;
 }
 
+// Also saves the start-of-step state of the elements it integrates
+// (x_previous, v_previous) and their unconstrained positions; with the
+// workspace's node lists (workspace.h) only those columns, else all.
 template <typename T>
 void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double dt, const ParallelOptions& par,
                             StepWorkspace<T>* ws) {
-  const int n = model->num_elements();
   const T h = T(dt), half_h = T(0.5 * dt);
   Matrix3X<T>& x = model->x;
   Matrix3X<T>& v = model->v;
-  ws->x_previous = x;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
-  for (int i = 0; i < n; ++i) {
-    if (ws->pinned[i]) continue;
+  const bool first = ws->first_step;
+  auto body = [&](int i) {
+    ws->x_previous.col(i) = x.col(i);
+    ws->v_previous.col(i) = v.col(i);
     const Vec3<T> a = ws->force.col(i) * ws->inverse_mass[i];
     if (integrator == IntegratorType::kSymplecticEuler) {
       v.col(i) += h * a;
     } else {
-      if (!ws->first_step) v.col(i) += half_h * a;  // completes v_n
-      v.col(i) += half_h * a;                       // v_{n+1/2}
+      if (!first) v.col(i) += half_h * a;  // completes v_n
+      v.col(i) += half_h * a;              // v_{n+1/2}
       ws->acceleration_previous.col(i) = a;
     }
     x.col(i) += h * v.col(i);
+    ws->x_unconstrained.col(i) = x.col(i);
+  };
+  if (ws->node_lists) {
+    const std::vector<int32_t>& list = ws->integrated;
+    internal::ParallelFor(static_cast<int>(list.size()), par, [&](int k) { body(list[k]); });
+  } else {
+    ws->x_previous = x;
+    ws->v_previous = v;
+    internal::ParallelFor(model->num_elements(), par, [&](int i) {
+      if (!ws->pinned[i]) body(i);
+    });
+    ws->x_unconstrained = x;
   }
   ws->first_step = false;
-  ws->x_unconstrained = x;
 }
 
 }  // namespace respira::sim

@@ -178,12 +178,26 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   return true;
 }
 
-// Layers follow their regions at their offsets (they have no dynamics).
+// Layers follow their regions at their offsets (they have no dynamics). A
+// lazy layer (StepWorkspace::layer_lazy: nothing in the step reads it) is
+// placed only in a sampled step; if it was not placed in the step before, it
+// is first placed from the start-of-step positions as well, so that its
+// velocity and the guard's check of its motion are those of this one step,
+// as if it had been placed in every step (placement is a pure function of
+// the followed positions: bitwise the same).
 template <typename T>
 void PlaceLayers(Model<T>* model, const ParallelOptions& par, StepWorkspace<T>* ws) {
   for (size_t l = 0; l < model->layers.size(); ++l) {
     const auto& layer = model->layers[l];
+    const bool lazy = ws->node_lists && ws->layer_lazy[l];
+    if (lazy && !ws->sampled && !ws->full_step) {
+      ws->layer_fresh[l] = 0;
+      continue;
+    }
+    if (lazy && !ws->layer_fresh[l])
+      PlaceLayer(ws->x_previous, layer.binding, layer.nodes, &ws->x_previous, &ws->layer_scratch[l], par);
     PlaceLayer(model->x, layer.binding, layer.nodes, &model->x, &ws->layer_scratch[l], par);
+    if (ws->node_lists) ws->layer_fresh[l] = ws->layer_placed_now[l] = 1;
   }
 }
 

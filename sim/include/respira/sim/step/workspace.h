@@ -90,6 +90,23 @@ struct StepWorkspace {
   // Layer placement buffers and contact search trees, one per layer / pair.
   std::vector<LayerScratch<T>> layer_scratch;
   std::vector<SurfaceSearch> contact_search;
+  // Per-node pass lists (ascending element indices), set by Simulator from
+  // the model's topology. With node_lists false (a workspace made by hand)
+  // every per-node pass runs over all elements. Fixed elements that nothing
+  // moves are in none of the lists: after the first step (a full pass) no
+  // pass touches them.
+  bool node_lists = false;
+  std::vector<int32_t> integrated;      // not pinned: integrated, projected
+  std::vector<int32_t> placed;          // imposed, not layer nodes: rigid elements, imposed displacements
+  std::vector<int32_t> force_elements;  // whose force some part of the step reads
+  // Layers placed only when the step is sampled (StepWorkspace::sampled) or
+  // every step (layer_lazy 0: a contact, compartment, force or another layer
+  // reads its nodes). layer_fresh: its nodes were placed from the current
+  // positions (at the end of the last step). layer_placed_now: placed in
+  // the step under way.
+  bool full_step = true;  // this step runs every pass over all elements (the first one)
+  bool sampled = true;    // the caller reads the state after this step
+  std::vector<uint8_t> layer_lazy, layer_fresh, layer_placed_now;
   // Shortest rest edge incident to each element (m), for the stability guard.
   std::vector<double> shortest_edge_m;
   // Region of each element (first one), for messages.
