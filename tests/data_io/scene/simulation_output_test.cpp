@@ -209,6 +209,9 @@ TEST(SimulationOutput, MonitorsFramesPvdAndSummary) {
   EXPECT_DOUBLE_EQ(s["time_step_s"].get<double>(), 5e-4);
   EXPECT_NEAR(s["simulated_time_s"].get<double>(), 0.0105, 1e-15);
   EXPECT_GE(s["wall_time_s"].get<double>(), 0.0);
+  // Stepping alone, and the whole run with its sampling and writing.
+  EXPECT_EQ(s["step_wall_time_s"].get<double>(), s["wall_time_s"].get<double>());
+  EXPECT_GT(s["total_wall_time_s"].get<double>(), s["step_wall_time_s"].get<double>());
   EXPECT_GT(s["critical_time_step_s"].get<double>(), 5e-4);
   EXPECT_TRUE(s["warnings"].empty());
   EXPECT_NEAR(s["final_volumes_m3"]["compartments"]["ball"].get<double>() / v0, 1.0, 1e-9);

@@ -34,8 +34,17 @@
 // After an unstable run the simulator holds the last good state: Finish
 // records it (a last monitor row and frame, if not already written), so the
 // monitors end at the last good step.
+//
+// Writing does not stall the stepping: Observe samples the monitors and
+// copies the positions and velocities (the only data of a frame that change
+// during a run), and a writer thread formats, compresses and writes them, in
+// order, from a bounded queue (Observe waits only when the writer is that
+// many samples behind). A write error is thrown (IoError) by the next
+// Observe or by Finish, which waits for the writer.
 #include <chrono>
 #include <cstdio>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -102,6 +111,12 @@ class SimulationOutput {
  private:
   void WriteRow(const sim::Simulator<double>& s);
   void WriteFrame(const sim::Simulator<double>& s);
+  void WriteFrameFile(const sim::Model<double>& m, const sim::Matrix3X<double>& x, const sim::Matrix3X<double>& v,
+                      double time_s, const std::string& file, bool float32_points);  // on the writer
+  // The writer thread (simulation_output.cpp): runs jobs in order.
+  class Writer;
+  void Enqueue(std::function<void()> job);
+  void WaitForWriter();  // all queued jobs done; rethrows the first error
 
   std::string directory_;
   int monitor_every_;
@@ -114,11 +129,15 @@ class SimulationOutput {
   int64_t rows_ = 0;
   std::vector<PvdEntry> frames_;
   bool frame_float32_points_ = false;
-  std::chrono::steady_clock::time_point last_pvd_write_{};
+  std::chrono::steady_clock::time_point last_pvd_write_{};  // the writer's
+  std::vector<PvdEntry> frames_written_;                     // the writer's: frames on disk
+  std::unique_ptr<Writer> writer_;                           // last: stopped first
 };
 
 // The summary.json text (pretty JSON): steps, nodes, threads, integrator,
-// wall_time_s (stepping alone), simulated_time_s, time_step_s,
+// step_wall_time_s (stepping alone, no I/O; also as wall_time_s),
+// total_wall_time_s (the run's stepping, sampling and writing, until its
+// outputs are on disk), simulated_time_s, time_step_s,
 // critical_time_step_s, termination_type, message, warnings, stop_reason
 // ({step, time_s, region, element, what, suggested_time_step_s} or null),
 // final_volumes_m3 {regions: {name: m3} (closed regions), compartments:

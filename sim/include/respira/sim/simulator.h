@@ -94,7 +94,8 @@ struct SimulationSummary {
   std::string message;
   int64_t steps = 0;                    // steps completed
   double simulated_time_s = 0.0;
-  double wall_time_s = 0.0;             // stepping alone, without the observer
+  double wall_time_s = 0.0;             // stepping alone, without the observer (= step_wall_time_s)
+  double total_wall_time_s = 0.0;       // the whole of Run: stepping, observer, estimates
   int nodes = 0;
   double time_step_s = 0.0;
   double critical_time_step_s = 0.0;    // estimate; 0 if not estimated

@@ -447,6 +447,7 @@ bool Simulator<T>::CheckStep() {
 
 template <typename T>
 SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>& observer) {
+  const auto run_start = std::chrono::steady_clock::now();
   SimulationSummary summary;
   summary.nodes = model_->num_elements();
   summary.time_step_s = options_.time_step_s;
@@ -510,6 +511,7 @@ SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>&
       if (stop_.suggested_time_step_s > 0) msg << "; try time_step_s <= " << stop_.suggested_time_step_s;
   }
   summary.message = msg.str();
+  summary.total_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
   return summary;
 }
 
