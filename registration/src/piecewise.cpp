@@ -195,6 +195,10 @@ Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions&
 
 }  // namespace
 
+double OutlierDistance(const RegistrationOptions& options) {
+  return options.outlier_threshold_sigma * options.marker_sigma_m * std::sqrt(3.0);
+}
+
 PointExpr MarkerExpr(const PiecewiseData& d, size_t i) {
   const MarkerCorrespondence& m = d.markers[i];
   PointExpr e;
@@ -385,7 +389,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       all[i] = (Evaluate(MarkerExpr(*d, i), s->ds, s->poses, s->nodes) - measured[i]).norm();
       if (!s->outlier[i]) dist.push_back(all[i]);
     }
-    const double threshold = std::max(options.outlier_threshold_sigma * sigma, 3.0 * MedianAbsolute(dist));
+    const double threshold = std::max(OutlierDistance(options), 3.0 * MedianAbsolute(dist));
     bool flags_changed = false;
     for (size_t i = 0; i < nm; ++i) {
       const uint8_t o = valid[i] && all[i] > threshold;

@@ -12,6 +12,11 @@
 
 namespace respira::registration::internal {
 
+// The 3D marker residual above which a marker is an outlier candidate
+// (registration.h: outlier_threshold_sigma times the per-axis sigma times
+// sqrt(3), the RMS of a 3D distance of pure noise), before the robust scale.
+double OutlierDistance(const RegistrationOptions& options);
+
 struct PiecewiseData {
   const sim::Model<double>* model = nullptr;
   ModelExpressions ex;

@@ -99,7 +99,7 @@ std::vector<uint8_t> UsableMarkers(const MarkerFrame& f, size_t n) {
 }
 
 // Stage 1, labelled: trimmed Umeyama. Rejects 3D residuals above
-// max(outlier_threshold_sigma * sigma, 3 * robust scale) and re-estimates
+// max(OutlierDistance, 3 * robust scale) and re-estimates
 // until the inlier set repeats.
 bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3Xd& meas,
                         const std::vector<uint8_t>& use, const RegistrationOptions& o, Similarity* S,
@@ -122,7 +122,7 @@ bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3X
       d.push_back(use[i] ? (S->Apply(model_pts.col(i)) - meas.col(i)).norm() : NAN);
       if (use[i] && w(i) > 0) inl.push_back(d.back());
     }
-    const double thr = std::max(o.outlier_threshold_sigma * o.marker_sigma_m, 3.0 * MedianAbsolute(inl));
+    const double thr = std::max(internal::OutlierDistance(o), 3.0 * MedianAbsolute(inl));
     Eigen::VectorXd w2(n);
     for (Eigen::Index i = 0; i < n; ++i) w2(i) = use[i] && d[i] <= thr ? 1.0 : 0.0;
     if (w2.sum() < 3) w2 = w;  // never trim below the minimum

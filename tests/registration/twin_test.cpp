@@ -79,10 +79,19 @@ TEST(Twin, NoisyMarkersAndDome) {
     if (run.subject.outlier[i]) {
       EXPECT_TRUE(run.result.marker_outlier[i]) << "outlier " << i << " not flagged";
     }
-  // Issue 9's bar is 3 mm. Measured 2026-12-15: 2.76 mm on the trunk before
-  // its skin layer also followed the diaphragm and the spine (layers bound at
-  // their meshes), 3.22 mm since; the bar is not met yet.
-  EXPECT_LE(E.skin_near_rms_m, 3.5e-3);
+  // ... and no true marker with them: a flagged marker no longer pulls the
+  // fit, so a threshold below the 3D noise (sqrt(3) sigma per axis) kept one
+  // inlier out for good and left the skin near it 7 mm off (3.22 mm RMS).
+  int false_flags = 0;
+  for (size_t i = 0; i < run.subject.outlier.size(); ++i)
+    if (run.result.marker_outlier[i] && !run.subject.outlier[i]) {
+      ++false_flags;
+      std::printf("inlier %zu flagged: residual %.2f mm\n", i, 1e3 * run.result.marker_residual_m[i].norm());
+    }
+  EXPECT_EQ(false_flags, 0);
+  // Issue 9's bar. Measured 2026-12-15: 2.68 mm (ribs 3.48 mm mean, 5.89 mm
+  // worst; generic trunk 30.2 mm, 28.4 mm).
+  EXPECT_LE(E.skin_near_rms_m, 3e-3);
   EXPECT_LE(E.rib_mean_m, 4e-3);
   EXPECT_LE(E.rib_worst_m, 6e-3);
   EXPECT_LE(E.dome_mean_m, 1e-3);
@@ -103,9 +112,8 @@ TEST(Twin, MoreMissingAndOutliersRaiseSkinErrorLittle) {
   Print("30%/10%", hard.errors);
   Print("10%/5%", Noisy().errors);
   EXPECT_NE(hard.summary.termination_type, "failure") << hard.summary.message;
-  // Issue 9's bar is 1.5x. Measured 2026-12-15: 1.29x before the skin layer
-  // also followed the diaphragm and the spine, 1.52x since (not met yet).
-  EXPECT_LE(hard.errors.skin_near_rms_m, 1.6 * Noisy().errors.skin_near_rms_m);
+  // Issue 9's bar. Measured 2026-12-15: 3.60 mm against 2.68 mm, 1.34x.
+  EXPECT_LE(hard.errors.skin_near_rms_m, 1.5 * Noisy().errors.skin_near_rms_m);
 }
 
 TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
