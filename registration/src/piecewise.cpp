@@ -18,7 +18,8 @@ namespace {
 // Stiffness schedule of the deformation graphs (non-rigid ICP style): the
 // smoothness weight is multiplied by these, stiff first.
 constexpr double kSchedule[] = {100.0, 10.0, 1.0};
-constexpr int kScheduleSteps = 3;
+constexpr int kScheduleSteps = kFinalStiffnessStep + 1;
+static_assert(sizeof(kSchedule) / sizeof(kSchedule[0]) == kScheduleSteps);
 // Consistency terms, as standard deviations: joints and shared elements
 // (0.1 mm, ten times inside the 1 mm bound), hinge axes (rad).
 constexpr double kJointSigma_m = 1e-4;
@@ -125,19 +126,23 @@ struct DiffCost {
     return true;
   }
 };
+// (u - centre) / sigma.
 struct PriorCost {
   double inv_sigma;
+  Eigen::Vector3d centre;
   template <typename T>
   bool operator()(const T* a, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = T(inv_sigma) * a[k];
+    for (int k = 0; k < 3; ++k) r[k] = T(inv_sigma) * (a[k] - T(centre(k)));
     return true;
   }
 };
 struct PosePriorCost {
+  Eigen::Matrix<double, 6, 1> centre;
+  double sigma_scale;
   template <typename T>
   bool operator()(const T* q, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = q[k] / T(kPosePriorSigma_rad);
-    for (int k = 3; k < 6; ++k) r[k] = q[k] / T(kPosePriorSigma_m);
+    for (int k = 0; k < 3; ++k) r[k] = (q[k] - T(centre(k))) / T(sigma_scale * kPosePriorSigma_rad);
+    for (int k = 3; k < 6; ++k) r[k] = (q[k] - T(centre(k))) / T(sigma_scale * kPosePriorSigma_m);
     return true;
   }
 };
@@ -215,6 +220,32 @@ Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
   return x;
 }
 
+namespace {
+
+// Outliers, re-flagged from every valid marker against the current state;
+// returns whether a flag changed.
+bool FlagOutliers(const PiecewiseData& d, const std::vector<Eigen::Vector3d>& measured,
+                  const std::vector<uint8_t>& valid, const RegistrationOptions& options, PiecewiseState* s) {
+  const size_t nm = d.markers.size();
+  std::vector<double> dist;
+  std::vector<double> all(nm, 0.0);
+  for (size_t i = 0; i < nm; ++i) {
+    if (!valid[i]) continue;
+    all[i] = (Evaluate(MarkerExpr(d, i), s->ds, s->poses, s->nodes) - measured[i]).norm();
+    if (!s->outlier[i]) dist.push_back(all[i]);
+  }
+  const double threshold = std::max(OutlierDistance(options), 3.0 * MedianAbsolute(dist));
+  bool changed = false;
+  for (size_t i = 0; i < nm; ++i) {
+    const uint8_t o = valid[i] && all[i] > threshold;
+    changed |= o != s->outlier[i];
+    s->outlier[i] = o;
+  }
+  return changed;
+}
+
+}  // namespace
+
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
                              const std::vector<uint8_t>& valid, const RegistrationOptions& options,
                              int first_step, int max_outer, PiecewiseState* s) {
@@ -241,6 +272,10 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     return search[region];
   };
 
+  // A warm start (tracking: the previous frame's fit at the final
+  // stiffness) is close enough to tell this frame's outliers at once, so
+  // that the first solve does not follow them.
+  if (first_step >= kScheduleSteps - 1) FlagOutliers(*d, measured, valid, options, s);
   for (int outer = 0; outer < max_outer; ++outer) {
     rep.iterations = outer + 1;
     const int step = std::min(first_step + outer, kScheduleSteps - 1);
@@ -353,13 +388,22 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
                                  &s->nodes[3 * (G.first_node + j)]);
       }
       const double prior = g == 0 ? kSoftPriorSigma_m : options.layer_correction_sigma_m;
-      for (Eigen::Index j = 0; j < G.nodes.cols(); ++j)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior}),
-                                 nullptr, &s->nodes[3 * (G.first_node + j)]);
+      for (Eigen::Index j = 0; j < G.nodes.cols(); ++j) {
+        const size_t k = 3 * (G.first_node + j);
+        const Eigen::Vector3d centre =
+            d->prior.nodes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(&d->prior.nodes[k]);
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior, centre}), nullptr,
+            &s->nodes[k]);
+      }
     }
-    for (size_t b = 0; b < model.rigid_bodies.size(); ++b)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost),
-                               nullptr, &s->poses[6 * b]);
+    for (size_t b = 0; b < model.rigid_bodies.size(); ++b) {
+      Eigen::Matrix<double, 6, 1> centre = Eigen::Matrix<double, 6, 1>::Zero();
+      if (!d->prior.poses.empty()) centre = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(&d->prior.poses[6 * b]);
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost{centre, d->pose_prior_scale}), nullptr,
+          &s->poses[6 * b]);
+    }
 
     if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);
     ceres::Solver::Options so;
@@ -381,21 +425,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
     const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
-    // Outliers, re-flagged from every valid marker.
-    std::vector<double> dist;
-    std::vector<double> all(nm, 0.0);
-    for (size_t i = 0; i < nm; ++i) {
-      if (!valid[i]) continue;
-      all[i] = (Evaluate(MarkerExpr(*d, i), s->ds, s->poses, s->nodes) - measured[i]).norm();
-      if (!s->outlier[i]) dist.push_back(all[i]);
-    }
-    const double threshold = std::max(OutlierDistance(options), 3.0 * MedianAbsolute(dist));
-    bool flags_changed = false;
-    for (size_t i = 0; i < nm; ++i) {
-      const uint8_t o = valid[i] && all[i] > threshold;
-      flags_changed |= o != s->outlier[i];
-      s->outlier[i] = o;
-    }
+    const bool flags_changed = FlagOutliers(*d, measured, valid, options, s);
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
     if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {

@@ -17,6 +17,13 @@ namespace respira::registration::internal {
 // sqrt(3), the RMS of a 3D distance of pure noise), before the robust scale.
 double OutlierDistance(const RegistrationOptions& options);
 
+struct PiecewiseState {
+  double ds = 0;                 // scale refinement: the subject scale is similarity.scale * (1 + ds)
+  std::vector<double> poses;     // 6 per rigid body: angle-axis (rad), translation (m), about the body centre
+  std::vector<double> nodes;     // 3 per graph node (m)
+  std::vector<uint8_t> outlier;  // per marker
+};
+
 struct PiecewiseData {
   const sim::Model<double>* model = nullptr;
   ModelExpressions ex;
@@ -31,13 +38,12 @@ struct PiecewiseData {
     Eigen::Matrix3Xd points;  // subject frame (aligned), subsampled
   };
   std::vector<Surface> surfaces;
-};
-
-struct PiecewiseState {
-  double ds = 0;                 // scale refinement: the subject scale is similarity.scale * (1 + ds)
-  std::vector<double> poses;     // 6 per rigid body: angle-axis (rad), translation (m), about the body centre
-  std::vector<double> nodes;     // 3 per graph node (m)
-  std::vector<uint8_t> outlier;  // per marker
+  // Centres of the priors on the poses and graph nodes (empty: zero, the
+  // similarity). Tracking centres them on the reference frame's fit, so that
+  // a bone whose markers are missing in a frame keeps the subject's pose and
+  // the soft-tissue correction its thickness.
+  PiecewiseState prior;
+  double pose_prior_scale = 1.0;  // multiplies the pose priors' sigmas (piecewise.cpp)
 };
 
 // Expression of a marker (corners' expressions, barycentric, plus its offset).
@@ -52,8 +58,12 @@ struct PiecewiseReport {
   int solver_iterations = 0;
 };
 
+// The last step of the stiffness schedule (piecewise.cpp; 0 is the stiffest).
+constexpr int kFinalStiffnessStep = 2;
+
 // Runs outer loops from `first_step` of the stiffness schedule (0: stiffest;
-// tracking starts at the last step) for at most max_outer loops.
+// tracking starts at kFinalStiffnessStep, outliers flagged before the first
+// solve) for at most max_outer loops.
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
                              const std::vector<uint8_t>& valid, const RegistrationOptions& options,
                              int first_step, int max_outer, PiecewiseState* s);

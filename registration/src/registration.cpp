@@ -595,6 +595,11 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // previous frame is a close start.
 constexpr int kTrackOuterLoops = 4;
 constexpr int kTrackSolverIterations = 15;
+// The bones' pose priors, centred on the reference frame's fit, are this much
+// tighter while tracking (0.05 rad, 12.5 mm): a rib left with one marker in a
+// frame (the others missing or outliers) has a rotation the data do not fix,
+// which the similarity-centred 0.2 rad prior let drift by 13 mm.
+constexpr double kTrackPosePriorScale = 0.25;
 
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame) {
@@ -623,6 +628,8 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   // Frames after the reference: markers only (surfaces belong to the reference).
   d.surfaces.clear();
   d.fit_scale = false;  // bones keep their size: breathing is not a change of scale
+  d.prior = s;
+  d.pose_prior_scale = kTrackPosePriorScale;
   RegistrationOptions track_options = options;
   track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
   double worst_rms = 0;
@@ -639,10 +646,10 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
       summary.warnings.push_back("frame " + std::to_string(f) +
                                  ": fewer than 3 usable markers, previous pose kept");
     } else {
-      // From the previous frame: one relaxation step of the stiffness
-      // schedule, then the final stiffness; at most kTrackOuterLoops loops.
+      // From the previous frame at the final stiffness (a frame that does
+      // not change is then converged in one loop); at most kTrackOuterLoops.
       const internal::PiecewiseReport pr =
-          internal::RunPiecewise(&d, frame.measured_m, use, track_options, 1,
+          internal::RunPiecewise(&d, frame.measured_m, use, track_options, internal::kFinalStiffnessStep,
                                  std::min(kTrackOuterLoops, options.max_piecewise_iterations), &s);
       st.iterations += pr.iterations;
       if (pr.termination_type != "converged") {

@@ -167,13 +167,35 @@ TEST(Twin, TrackingFollowsAChangingWarp) {
   for (size_t f = 0; f < frames.size(); ++f) {
     const Errors E = Measure(m, truth[f], per_frame[f].x_subject);
     Print(("frame " + std::to_string(f + 1)).c_str(), E);
-    // The static bars (skin 3 mm, ribs 4 / 6 mm) do not hold yet. Measured
-    // 2026-12-15: skin 2.8-3.0 mm, ribs 3.9-4.1 mm mean and 6.8-9.0 mm worst
-    // on the trunk before its skin layer also followed the diaphragm and the
-    // spine; skin 3.1-4.2 mm and ribs up to 12 mm worst since.
-    EXPECT_LE(E.skin_near_rms_m, 4.5e-3) << "frame " << f + 1;
-    EXPECT_LE(E.rib_mean_m, 4.5e-3) << "frame " << f + 1;
-    EXPECT_LE(E.rib_worst_m, 12.5e-3) << "frame " << f + 1;
+    // The static bars: skin 3 mm holds (measured 2026-12-15: 2.46-2.76 mm);
+    // the ribs' 4 mm mean / 6 mm worst do not yet (3.67-4.08 mm mean,
+    // 5.94-6.83 mm worst; the warp grows to 24 mm, above the static twin's
+    // 20 mm, and the spine the ribs hinge on carries no marker: 17-20 mm off).
+    EXPECT_LE(E.skin_near_rms_m, 3e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
+  }
+}
+
+// A frame that does not change converges at once: one outer loop, the
+// previous frame's fit kept. (The first tracked frame re-fits the reference
+// without its surfaces and with the tracking priors, so it may take one
+// loop more and move the unobserved diaphragm.)
+TEST(Twin, TrackingIdenticalFramesConvergeAtOnce) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  const NoisyRun& run = Noisy();
+  const std::vector<MarkerFrame> frames(4, run.subject.frame);
+  std::vector<RegistrationResult> per_frame;
+  const RegistrationSummary sum =
+      Track(MakeProblem(m, run.subject, true), frames, RegistrationOptions(), &per_frame);
+  std::printf("%s", sum.FullReport().c_str());
+  EXPECT_EQ(sum.termination_type, "converged") << sum.message;
+  ASSERT_EQ(sum.stages.back().name, "tracking");
+  EXPECT_LE(sum.stages.back().iterations, static_cast<int>(frames.size()) + 1);
+  ASSERT_EQ(per_frame.size(), frames.size());
+  for (size_t f = 1; f < frames.size(); ++f) {
+    const double moved = (per_frame[f].x_subject - per_frame[f - 1].x_subject).colwise().norm().maxCoeff();
+    EXPECT_LE(moved, 1e-4) << "frame " << f;
   }
 }
 

@@ -211,7 +211,10 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // first with Register) starting from the previous frame's result: the
 // similarity and its scale are kept, the rigid poses and the elastic
 // deformation are re-fitted from the markers (surfaces belong to the
-// reference frame), at most 4 outer loops of 15 Ceres iterations per frame.
+// reference frame) at the final graph stiffness, this frame's outliers
+// flagged before the first solve, the priors centred on the reference fit
+// (bones 4x tighter), at most 4 outer loops of 15 Ceres iterations per frame;
+// a frame that does not change converges in one loop.
 // per_frame gets one result per frame.
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame);
