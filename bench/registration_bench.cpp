@@ -5,7 +5,8 @@
 //    PCL's ICP and GICP, Open3D's point-to-plane ICP (normals counted) where
 //    Open3D is found. One thread each. Counters: rotation and translation error.
 //  - BM_FullRegistration: the default trunk to 80 markers + a 50k-point dome.
-//  - BM_TrackFrames: piecewise tracking, frames per second.
+//  - BM_TrackFrames/0: piecewise tracking, frames per second; /1: bones only.
+// Run with OMP_NUM_THREADS=1 (Open3D's normals and ICP, PCL's GICP use OpenMP).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -194,16 +195,19 @@ void BM_TrackFrames(benchmark::State& state) {
     frames.push_back(rt::MakeSubject(m, fo).frame);
   }
   const auto p = rt::MakeProblem(m, ref, true);
+  respira::registration::RegistrationOptions o;
+  o.track_bones_only = state.range(0) != 0;
   double track_s = 0;
   for (auto _ : state) {
     std::vector<respira::registration::RegistrationResult> out;
-    const auto sum =
-        respira::registration::Track(p, frames, respira::registration::RegistrationOptions(), &out);
+    const auto sum = respira::registration::Track(p, frames, o, &out);
     track_s = sum.stages.back().time_s;
+    state.SetLabel(sum.termination_type);
   }
   state.counters["frames_per_s"] = frames.size() / track_s;
 }
-BENCHMARK(BM_TrackFrames)->Unit(benchmark::kMillisecond)->Iterations(1);
+// Argument: 0 full piecewise tracking, 1 bones only (track_bones_only).
+BENCHMARK(BM_TrackFrames)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

@@ -41,6 +41,7 @@ struct RegisterArgs {
   double marker_radius_mm = 0.0;
   bool accept_poor_fit = false;
   bool track = false;
+  bool track_bones_only = false;
   int threads = 1;
 };
 
@@ -74,6 +75,7 @@ int RunRegister(const RegisterArgs& a) {
   options.marker_sigma_m = 1e-3 * a.marker_sigma_mm;
   options.marker_radius_m = 1e-3 * a.marker_radius_mm;
   options.threads = a.threads;
+  options.track_bones_only = a.track_bones_only;
   std::string error;
   if (!options.IsValid(&error)) throw data_io::IoError("command line", "", error);
 
@@ -233,6 +235,8 @@ void AddRegisterCommand(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   cmd->add_flag("--accept-poor-fit", a->accept_poor_fit, "Exit 0 even for a poor or non-converged fit");
   cmd->add_flag("--track", a->track, "Register every frame from the previous one (tracking.csv, skin.pvd)");
+  cmd->add_flag("--track-bones-only", a->track_bones_only,
+                "With --track: fit only the bones' poses per frame (soft tissue held at the reference)");
   cmd->add_option("--threads", a->threads, "Threads")->capture_default_str();
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->callback([a, &run] { run = [a] { return RunRegister(*a); }; });

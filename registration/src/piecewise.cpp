@@ -117,6 +117,14 @@ void AddExpr(ceres::Problem* problem, const PointExpr& e, ExprCost::Kind kind, c
   problem->AddResidualBlock(cost, loss, blocks);
 }
 
+// Bones-only tracking: the graph translations are constants of the frame,
+// folded into e.c, so that only the poses are parameters.
+PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) {
+  for (const NodeTerm& n : e.nodes) e.c += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
+  e.nodes.clear();
+  return e;
+}
+
 // (u_i - u_j) / sigma, or u_i / sigma with one block.
 struct DiffCost {
   double inv_sigma;
@@ -301,7 +309,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     // skin along itself.
     for (size_t i = 0; i < nm; ++i) {
       if (!valid[i] || s->outlier[i]) continue;
-      PointExpr e = MarkerExpr(*d, i);
+      PointExpr e = d->bones_only ? FoldNodes(MarkerExpr(*d, i), s->nodes) : MarkerExpr(*d, i);
+      if (d->bones_only && e.rigid.empty()) continue;  // on soft tissue only: held
       e.c -= measured[i];
       if (d->reestimate_markers) {
         const auto& c = d->markers[i].corners;
@@ -359,8 +368,10 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         }
       }
     }
-    // Shared elements: the soft deformation agrees with the bone.
+    // Shared elements: the soft deformation agrees with the bone (not in
+    // bones-only tracking, where the soft deformation is held).
     for (const auto& [e, soft] : ex.shared_soft) {
+      if (d->bones_only) break;
       PointExpr diff = soft;
       AddScaled(ex.element[e], -1.0, &diff);
       AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr,
@@ -372,13 +383,15 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       PointExpr e = ex.element[L.element];
       for (int k = 0; k < 3; ++k)
         if (L.barycentric(k) != 0) AddScaled(ex.element[L.corners[k]], -L.barycentric(k), &e);
+      if (d->bones_only) e = FoldNodes(std::move(e), s->nodes);
+      if (d->bones_only && e.rigid.empty()) continue;  // soft to soft: held
       const double L0 = scale * L.rest_length_m;
       AddExpr(&problem, e, ExprCost::kLength, Eigen::Vector3d::Zero(), L0,
               std::max(kLinkBand_m, options.link_stretch_max * L0), 1.0 / kJointSigma_m, nullptr, s);
     }
     // Graph smoothness (stiffness schedule) and priors.
     const double stiff = std::sqrt(options.smoothness_weight * kSchedule[step]);
-    for (size_t g = 0; g < ex.graphs.size(); ++g) {
+    for (size_t g = 0; g < ex.graphs.size() && !d->bones_only; ++g) {
       const Graph& G = ex.graphs[g];
       for (const auto& [i, j] : G.edges) {
         const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();

@@ -630,6 +630,7 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   d.fit_scale = false;  // bones keep their size: breathing is not a change of scale
   d.prior = s;
   d.pose_prior_scale = kTrackPosePriorScale;
+  d.bones_only = options.track_bones_only;
   RegistrationOptions track_options = options;
   track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
   double worst_rms = 0;

@@ -146,7 +146,12 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   EXPECT_LE(E.dome_mean_m, 1e-3);
 }
 
-TEST(Twin, TrackingFollowsAChangingWarp) {
+struct TrackRun {
+  RegistrationSummary summary;
+  std::vector<Errors> errors;  // per frame
+};
+
+TrackRun TrackChangingWarp(bool bones_only) {
   const sim::Model<double>& m = GenericTrunk().model;
   SubjectOptions so;
   const Subject ref = MakeSubject(m, so);
@@ -160,18 +165,45 @@ TEST(Twin, TrackingFollowsAChangingWarp) {
     frames.push_back(truth.back().frame);
   }
   std::vector<RegistrationResult> per_frame;
-  const RegistrationSummary sum = Track(MakeProblem(m, ref, true), frames, RegistrationOptions(), &per_frame);
-  std::printf("%s", sum.FullReport().c_str());
-  EXPECT_NE(sum.termination_type, "failure") << sum.message;
-  ASSERT_EQ(per_frame.size(), frames.size());
-  for (size_t f = 0; f < frames.size(); ++f) {
-    const Errors E = Measure(m, truth[f], per_frame[f].x_subject);
-    Print(("frame " + std::to_string(f + 1)).c_str(), E);
+  RegistrationOptions o;
+  o.track_bones_only = bones_only;
+  TrackRun run;
+  run.summary = Track(MakeProblem(m, ref, true), frames, o, &per_frame);
+  std::printf("%s", run.summary.FullReport().c_str());
+  EXPECT_NE(run.summary.termination_type, "failure") << run.summary.message;
+  EXPECT_EQ(per_frame.size(), frames.size());
+  for (size_t f = 0; f < per_frame.size(); ++f) {
+    run.errors.push_back(Measure(m, truth[f], per_frame[f].x_subject));
+    Print(("frame " + std::to_string(f + 1)).c_str(), run.errors.back());
+  }
+  return run;
+}
+
+TEST(Twin, TrackingFollowsAChangingWarp) {
+  const TrackRun run = TrackChangingWarp(false);
+  EXPECT_EQ(run.summary.termination_type, "converged") << run.summary.message;
+  for (size_t f = 0; f < run.errors.size(); ++f) {
+    const Errors& E = run.errors[f];
     // The static bars: skin 3 mm holds (measured 2026-12-15: 2.46-2.76 mm);
     // the ribs' 4 mm mean / 6 mm worst do not yet (3.67-4.08 mm mean,
     // 5.94-6.83 mm worst; the warp grows to 24 mm, above the static twin's
     // 20 mm, and the spine the ribs hinge on carries no marker: 17-20 mm off).
     EXPECT_LE(E.skin_near_rms_m, 3e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
+  }
+}
+
+// Bones only: the rigid poses follow the markers, the soft tissue held at
+// the reference frame's fit. Measured 2026-12-15: ribs 3.69-4.08 mm mean,
+// 6.42-6.85 mm worst (as the full tracking); the skin 2.64-3.71 mm and the
+// marker RMS up to 3.25 mm (poor_fit), since this warp also changes the soft
+// tissue.
+TEST(Twin, TrackingBonesOnly) {
+  const TrackRun run = TrackChangingWarp(true);
+  EXPECT_NE(run.summary.termination_type, "no_convergence") << run.summary.message;
+  for (size_t f = 0; f < run.errors.size(); ++f) {
+    const Errors& E = run.errors[f];
     EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
     EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
   }

@@ -134,6 +134,9 @@ struct RegistrationOptions {
   // last one, with the outliers and the stiffness schedule settled and Ceres
   // converged; else "no_convergence" after max_piecewise_iterations.
   double outer_tolerance_m = 1e-4;
+  // Tracking (Track) fits only the rigid poses of the bones, the elastic
+  // deformation and the layer corrections held at the reference frame's.
+  bool track_bones_only = false;
   // ---- bounds checked on the result ("poor_fit" when broken)
   double poor_fit_sigma = 3.0;    // inlier marker RMS (3D) <= this * marker_sigma_m
   double joint_gap_max_m = 1e-3;  // joint anchors apart by at most this
