@@ -230,16 +230,25 @@ Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
 
 namespace {
 
-// Outliers, re-flagged from every valid marker against the current state;
-// returns whether a flag changed.
-bool FlagOutliers(const PiecewiseData& d, const std::vector<Eigen::Vector3d>& measured,
+// Outliers, re-flagged from every valid marker against the current state x
+// (3 by #elements); returns whether a flag changed. The residual is the one
+// fitted: the 3D distance for labelled markers, the distance along the
+// skin's normal for unlabelled ones (auto placement), whose closest point
+// slides along the skin from loop to loop.
+bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x, const std::vector<Eigen::Vector3d>& measured,
                   const std::vector<uint8_t>& valid, const RegistrationOptions& options, PiecewiseState* s) {
   const size_t nm = d.markers.size();
   std::vector<double> dist;
   std::vector<double> all(nm, 0.0);
   for (size_t i = 0; i < nm; ++i) {
     if (!valid[i]) continue;
-    all[i] = (Evaluate(MarkerExpr(d, i), s->ds, s->poses, s->nodes) - measured[i]).norm();
+    const Eigen::Vector3d r = Evaluate(MarkerExpr(d, i), s->ds, s->poses, s->nodes) - measured[i];
+    all[i] = r.norm();
+    if (d.reestimate_markers) {
+      const auto& c = d.markers[i].corners;
+      const Eigen::Vector3d n = (x.col(c[1]) - x.col(c[0])).cross(x.col(c[2]) - x.col(c[0]));
+      if (n.norm() > 0) all[i] = std::abs(n.normalized().dot(r));
+    }
     if (!s->outlier[i]) dist.push_back(all[i]);
   }
   const double threshold = std::max(OutlierDistance(options), 3.0 * MedianAbsolute(dist));
@@ -283,7 +292,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
   // A warm start (tracking: the previous frame's fit at the final
   // stiffness) is close enough to tell this frame's outliers at once, so
   // that the first solve does not follow them.
-  if (first_step >= kScheduleSteps - 1) FlagOutliers(*d, measured, valid, options, s);
+  if (first_step >= kScheduleSteps - 1) FlagOutliers(*d, x, measured, valid, options, s);
   for (int outer = 0; outer < max_outer; ++outer) {
     rep.iterations = outer + 1;
     const int step = std::min(first_step + outer, kScheduleSteps - 1);
@@ -438,7 +447,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
     const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
-    const bool flags_changed = FlagOutliers(*d, measured, valid, options, s);
+    const bool flags_changed = FlagOutliers(*d, x, measured, valid, options, s);
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
     if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {

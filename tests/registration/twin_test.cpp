@@ -131,14 +131,18 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   RegistrationResult r;
   const RegistrationSummary sum = Register(p, RegistrationOptions(), &r);
   std::printf("%s", sum.FullReport().c_str());
-  EXPECT_NE(sum.termination_type, "failure") << sum.message;
+  // Converged since outliers are flagged by the residual that is fitted (the
+  // distance along the skin's normal), not by the 3D distance to a closest
+  // point that slides from loop to loop (which flagged and unflagged points
+  // until the loop budget ran out).
+  EXPECT_EQ(sum.termination_type, "converged") << sum.message;
   const Errors E = Measure(m, s, r.x_subject);
   Print("auto", E);
   // Captured from 30 degrees and 100 mm (the generic trunk is 240 mm off a
   // flipped fit, 30 mm off the labelled subject). Measured (2026-12-15): skin
-  // 7-8.5 mm RMS, ribs 5.1-5.3 mm mean / 13.5 mm worst, dome 0.1 mm mean. NOT
-  // yet the labelled result's bars (3 mm, 4 mm): unlabelled points fix the
-  // skin only along its normal (the soft tissue may slide along it), so these
+  // 8.9 mm RMS, ribs 5.0 mm mean / 8.6 mm worst, dome 0.1 mm mean. NOT yet
+  // the labelled result's bars (3 mm, 4 mm): unlabelled points fix the skin
+  // only along its normal (the soft tissue may slide along it), so these
   // bounds are what is asserted for now.
   EXPECT_NEAR(r.scale, s.similarity.scale, 0.02);
   EXPECT_LE(E.skin_near_rms_m, 10e-3);
