@@ -226,7 +226,7 @@ namespace {
 void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const internal::PiecewiseState& s,
                 const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& use,
                 const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r,
-                StageReport* st) {
+                StageReport* st, bool surface_distances = true) {
   const sim::Model<double>& m = *p.model;
   const Similarity& S = d.ex.similarity;
   // The similarity refined by the piecewise stage's scale about c0.
@@ -278,9 +278,9 @@ void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const 
       st->per_region.emplace_back(m.regions[g].name, ComputeResidualStats(per_region[g]));
   // Surfaces: measured -> model distances, Hausdorff both ways.
   r->surface_alignment = surface_alignment;
-  r->surface_distance.assign(p.surfaces.size(), {});
+  r->surface_distance.assign(surface_distances ? p.surfaces.size() : 0, {});
   st->per_surface.clear();
-  for (size_t k = 0; k < p.surfaces.size(); ++k) {
+  for (size_t k = 0; k < r->surface_distance.size(); ++k) {
     const SurfaceTarget& t = p.surfaces[k];
     sim::SurfaceSearch ss;
     ss.Build(r->x_subject, m.regions[t.region].triangles);
@@ -659,7 +659,9 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
       }
     }
     StageReport fr;
-    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr);
+    // No surface distances per frame: the surfaces belong to the reference
+    // (and measuring them cost more than the frame's fit).
+    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr, false);
     if (fr.markers.count > 0 && fr.markers.rms_m > options.poor_fit_sigma * options.marker_sigma_m) {
       st.termination_type = Worse(st.termination_type, "poor_fit");
       st.message =

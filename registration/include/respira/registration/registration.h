@@ -218,7 +218,7 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // flagged before the first solve, the priors centred on the reference fit
 // (bones 4x tighter), at most 4 outer loops of 15 Ceres iterations per frame;
 // a frame that does not change converges in one loop.
-// per_frame gets one result per frame.
+// per_frame gets one result per frame (without surface_distance).
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame);
 
