@@ -235,8 +235,9 @@ namespace {
 // fitted: the 3D distance for labelled markers, the distance along the
 // skin's normal for unlabelled ones (auto placement), whose closest point
 // slides along the skin from loop to loop.
-bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x, const std::vector<Eigen::Vector3d>& measured,
-                  const std::vector<uint8_t>& valid, const RegistrationOptions& options, PiecewiseState* s) {
+bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
+                  const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
+                  const RegistrationOptions& options, PiecewiseState* s) {
   const size_t nm = d.markers.size();
   std::vector<double> dist;
   std::vector<double> all(nm, 0.0);
@@ -421,10 +422,11 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     }
     for (size_t b = 0; b < model.rigid_bodies.size(); ++b) {
       Eigen::Matrix<double, 6, 1> centre = Eigen::Matrix<double, 6, 1>::Zero();
-      if (!d->prior.poses.empty()) centre = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(&d->prior.poses[6 * b]);
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost{centre, d->pose_prior_scale}), nullptr,
-          &s->poses[6 * b]);
+      if (!d->prior.poses.empty())
+        centre = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(&d->prior.poses[6 * b]);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(
+                                   new PosePriorCost{centre, d->pose_prior_scale}),
+                               nullptr, &s->poses[6 * b]);
     }
 
     if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);

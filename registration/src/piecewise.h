@@ -31,8 +31,8 @@ struct PiecewiseData {
   std::vector<Eigen::Vector3d> marker_offset;  // marker radius along the rest normal (similarity frame)
   bool reestimate_markers = false;
   bool bones_only = false;  // tracking: only the rigid poses are fitted (the graphs held)
-  bool fit_scale = true;   // false (tracking): the subject's scale is that of the reference frame
-  int marker_region = -1;  // for re-estimation
+  bool fit_scale = true;    // false (tracking): the subject's scale is that of the reference frame
+  int marker_region = -1;   // for re-estimation
   struct Surface {
     int target = -1;  // index in problem.surfaces
     int region = -1;

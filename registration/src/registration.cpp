@@ -225,8 +225,8 @@ namespace {
 
 void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const internal::PiecewiseState& s,
                 const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& use,
-                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r,
-                StageReport* st, bool surface_distances = true) {
+                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r, StageReport* st,
+                bool surface_distances = true) {
   const sim::Model<double>& m = *p.model;
   const Similarity& S = d.ex.similarity;
   // The similarity refined by the piecewise stage's scale about c0.
