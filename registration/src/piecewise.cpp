@@ -18,7 +18,8 @@ namespace {
 // Stiffness schedule of the deformation graphs (non-rigid ICP style): the
 // smoothness weight is multiplied by these, stiff first.
 constexpr double kSchedule[] = {100.0, 10.0, 1.0};
-constexpr int kScheduleSteps = 3;
+constexpr int kScheduleSteps = kFinalStiffnessStep + 1;
+static_assert(sizeof(kSchedule) / sizeof(kSchedule[0]) == kScheduleSteps);
 // Consistency terms, as standard deviations: joints and shared elements
 // (0.1 mm, ten times inside the 1 mm bound), hinge axes (rad).
 constexpr double kJointSigma_m = 1e-4;
@@ -116,6 +117,14 @@ void AddExpr(ceres::Problem* problem, const PointExpr& e, ExprCost::Kind kind, c
   problem->AddResidualBlock(cost, loss, blocks);
 }
 
+// Bones-only tracking: the graph translations are constants of the frame,
+// folded into e.c, so that only the poses are parameters.
+PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) {
+  for (const NodeTerm& n : e.nodes) e.c += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
+  e.nodes.clear();
+  return e;
+}
+
 // (u_i - u_j) / sigma, or u_i / sigma with one block.
 struct DiffCost {
   double inv_sigma;
@@ -125,19 +134,23 @@ struct DiffCost {
     return true;
   }
 };
+// (u - centre) / sigma.
 struct PriorCost {
   double inv_sigma;
+  Eigen::Vector3d centre;
   template <typename T>
   bool operator()(const T* a, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = T(inv_sigma) * a[k];
+    for (int k = 0; k < 3; ++k) r[k] = T(inv_sigma) * (a[k] - T(centre(k)));
     return true;
   }
 };
 struct PosePriorCost {
+  Eigen::Matrix<double, 6, 1> centre;
+  double sigma_scale;
   template <typename T>
   bool operator()(const T* q, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = q[k] / T(kPosePriorSigma_rad);
-    for (int k = 3; k < 6; ++k) r[k] = q[k] / T(kPosePriorSigma_m);
+    for (int k = 0; k < 3; ++k) r[k] = (q[k] - T(centre(k))) / T(sigma_scale * kPosePriorSigma_rad);
+    for (int k = 3; k < 6; ++k) r[k] = (q[k] - T(centre(k))) / T(sigma_scale * kPosePriorSigma_m);
     return true;
   }
 };
@@ -195,6 +208,10 @@ Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions&
 
 }  // namespace
 
+double OutlierDistance(const RegistrationOptions& options) {
+  return options.outlier_threshold_sigma * options.marker_sigma_m * std::sqrt(3.0);
+}
+
 PointExpr MarkerExpr(const PiecewiseData& d, size_t i) {
   const MarkerCorrespondence& m = d.markers[i];
   PointExpr e;
@@ -210,6 +227,42 @@ Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
     x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
   return x;
 }
+
+namespace {
+
+// Outliers, re-flagged from every valid marker against the current state x
+// (3 by #elements); returns whether a flag changed. The residual is the one
+// fitted: the 3D distance for labelled markers, the distance along the
+// skin's normal for unlabelled ones (auto placement), whose closest point
+// slides along the skin from loop to loop.
+bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
+                  const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
+                  const RegistrationOptions& options, PiecewiseState* s) {
+  const size_t nm = d.markers.size();
+  std::vector<double> dist;
+  std::vector<double> all(nm, 0.0);
+  for (size_t i = 0; i < nm; ++i) {
+    if (!valid[i]) continue;
+    const Eigen::Vector3d r = Evaluate(MarkerExpr(d, i), s->ds, s->poses, s->nodes) - measured[i];
+    all[i] = r.norm();
+    if (d.reestimate_markers) {
+      const auto& c = d.markers[i].corners;
+      const Eigen::Vector3d n = (x.col(c[1]) - x.col(c[0])).cross(x.col(c[2]) - x.col(c[0]));
+      if (n.norm() > 0) all[i] = std::abs(n.normalized().dot(r));
+    }
+    if (!s->outlier[i]) dist.push_back(all[i]);
+  }
+  const double threshold = std::max(OutlierDistance(options), 3.0 * MedianAbsolute(dist));
+  bool changed = false;
+  for (size_t i = 0; i < nm; ++i) {
+    const uint8_t o = valid[i] && all[i] > threshold;
+    changed |= o != s->outlier[i];
+    s->outlier[i] = o;
+  }
+  return changed;
+}
+
+}  // namespace
 
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
                              const std::vector<uint8_t>& valid, const RegistrationOptions& options,
@@ -237,6 +290,10 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     return search[region];
   };
 
+  // A warm start (tracking: the previous frame's fit at the final
+  // stiffness) is close enough to tell this frame's outliers at once, so
+  // that the first solve does not follow them.
+  if (first_step >= kScheduleSteps - 1) FlagOutliers(*d, x, measured, valid, options, s);
   for (int outer = 0; outer < max_outer; ++outer) {
     rep.iterations = outer + 1;
     const int step = std::min(first_step + outer, kScheduleSteps - 1);
@@ -262,7 +319,8 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     // skin along itself.
     for (size_t i = 0; i < nm; ++i) {
       if (!valid[i] || s->outlier[i]) continue;
-      PointExpr e = MarkerExpr(*d, i);
+      PointExpr e = d->bones_only ? FoldNodes(MarkerExpr(*d, i), s->nodes) : MarkerExpr(*d, i);
+      if (d->bones_only && e.rigid.empty()) continue;  // on soft tissue only: held
       e.c -= measured[i];
       if (d->reestimate_markers) {
         const auto& c = d->markers[i].corners;
@@ -320,8 +378,10 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
         }
       }
     }
-    // Shared elements: the soft deformation agrees with the bone.
+    // Shared elements: the soft deformation agrees with the bone (not in
+    // bones-only tracking, where the soft deformation is held).
     for (const auto& [e, soft] : ex.shared_soft) {
+      if (d->bones_only) break;
       PointExpr diff = soft;
       AddScaled(ex.element[e], -1.0, &diff);
       AddExpr(&problem, diff, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr,
@@ -333,13 +393,15 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       PointExpr e = ex.element[L.element];
       for (int k = 0; k < 3; ++k)
         if (L.barycentric(k) != 0) AddScaled(ex.element[L.corners[k]], -L.barycentric(k), &e);
+      if (d->bones_only) e = FoldNodes(std::move(e), s->nodes);
+      if (d->bones_only && e.rigid.empty()) continue;  // soft to soft: held
       const double L0 = scale * L.rest_length_m;
       AddExpr(&problem, e, ExprCost::kLength, Eigen::Vector3d::Zero(), L0,
               std::max(kLinkBand_m, options.link_stretch_max * L0), 1.0 / kJointSigma_m, nullptr, s);
     }
     // Graph smoothness (stiffness schedule) and priors.
     const double stiff = std::sqrt(options.smoothness_weight * kSchedule[step]);
-    for (size_t g = 0; g < ex.graphs.size(); ++g) {
+    for (size_t g = 0; g < ex.graphs.size() && !d->bones_only; ++g) {
       const Graph& G = ex.graphs[g];
       for (const auto& [i, j] : G.edges) {
         const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();
@@ -349,13 +411,23 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
                                  &s->nodes[3 * (G.first_node + j)]);
       }
       const double prior = g == 0 ? kSoftPriorSigma_m : options.layer_correction_sigma_m;
-      for (Eigen::Index j = 0; j < G.nodes.cols(); ++j)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior}),
-                                 nullptr, &s->nodes[3 * (G.first_node + j)]);
+      for (Eigen::Index j = 0; j < G.nodes.cols(); ++j) {
+        const size_t k = 3 * (G.first_node + j);
+        const Eigen::Vector3d centre =
+            d->prior.nodes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(&d->prior.nodes[k]);
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<PriorCost, 3, 3>(new PriorCost{1.0 / prior, centre}), nullptr,
+            &s->nodes[k]);
+      }
     }
-    for (size_t b = 0; b < model.rigid_bodies.size(); ++b)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(new PosePriorCost),
+    for (size_t b = 0; b < model.rigid_bodies.size(); ++b) {
+      Eigen::Matrix<double, 6, 1> centre = Eigen::Matrix<double, 6, 1>::Zero();
+      if (!d->prior.poses.empty())
+        centre = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(&d->prior.poses[6 * b]);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePriorCost, 6, 6>(
+                                   new PosePriorCost{centre, d->pose_prior_scale}),
                                nullptr, &s->poses[6 * b]);
+    }
 
     if (!d->fit_scale && problem.HasParameterBlock(&s->ds)) problem.SetParameterBlockConstant(&s->ds);
     ceres::Solver::Options so;
@@ -377,21 +449,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
     const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
-    // Outliers, re-flagged from every valid marker.
-    std::vector<double> dist;
-    std::vector<double> all(nm, 0.0);
-    for (size_t i = 0; i < nm; ++i) {
-      if (!valid[i]) continue;
-      all[i] = (Evaluate(MarkerExpr(*d, i), s->ds, s->poses, s->nodes) - measured[i]).norm();
-      if (!s->outlier[i]) dist.push_back(all[i]);
-    }
-    const double threshold = std::max(options.outlier_threshold_sigma * sigma, 3.0 * MedianAbsolute(dist));
-    bool flags_changed = false;
-    for (size_t i = 0; i < nm; ++i) {
-      const uint8_t o = valid[i] && all[i] > threshold;
-      flags_changed |= o != s->outlier[i];
-      s->outlier[i] = o;
-    }
+    const bool flags_changed = FlagOutliers(*d, x, measured, valid, options, s);
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
     if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {

@@ -99,7 +99,7 @@ std::vector<uint8_t> UsableMarkers(const MarkerFrame& f, size_t n) {
 }
 
 // Stage 1, labelled: trimmed Umeyama. Rejects 3D residuals above
-// max(outlier_threshold_sigma * sigma, 3 * robust scale) and re-estimates
+// max(OutlierDistance, 3 * robust scale) and re-estimates
 // until the inlier set repeats.
 bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3Xd& meas,
                         const std::vector<uint8_t>& use, const RegistrationOptions& o, Similarity* S,
@@ -122,7 +122,7 @@ bool SimilarityLabelled(const Eigen::Matrix3Xd& model_pts, const Eigen::Matrix3X
       d.push_back(use[i] ? (S->Apply(model_pts.col(i)) - meas.col(i)).norm() : NAN);
       if (use[i] && w(i) > 0) inl.push_back(d.back());
     }
-    const double thr = std::max(o.outlier_threshold_sigma * o.marker_sigma_m, 3.0 * MedianAbsolute(inl));
+    const double thr = std::max(internal::OutlierDistance(o), 3.0 * MedianAbsolute(inl));
     Eigen::VectorXd w2(n);
     for (Eigen::Index i = 0; i < n; ++i) w2(i) = use[i] && d[i] <= thr ? 1.0 : 0.0;
     if (w2.sum() < 3) w2 = w;  // never trim below the minimum
@@ -225,8 +225,8 @@ namespace {
 
 void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const internal::PiecewiseState& s,
                 const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& use,
-                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r,
-                StageReport* st) {
+                const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r, StageReport* st,
+                bool surface_distances = true) {
   const sim::Model<double>& m = *p.model;
   const Similarity& S = d.ex.similarity;
   // The similarity refined by the piecewise stage's scale about c0.
@@ -278,9 +278,9 @@ void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const 
       st->per_region.emplace_back(m.regions[g].name, ComputeResidualStats(per_region[g]));
   // Surfaces: measured -> model distances, Hausdorff both ways.
   r->surface_alignment = surface_alignment;
-  r->surface_distance.assign(p.surfaces.size(), {});
+  r->surface_distance.assign(surface_distances ? p.surfaces.size() : 0, {});
   st->per_surface.clear();
-  for (size_t k = 0; k < p.surfaces.size(); ++k) {
+  for (size_t k = 0; k < r->surface_distance.size(); ++k) {
     const SurfaceTarget& t = p.surfaces[k];
     sim::SurfaceSearch ss;
     ss.Build(r->x_subject, m.regions[t.region].triangles);
@@ -595,6 +595,11 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // previous frame is a close start.
 constexpr int kTrackOuterLoops = 4;
 constexpr int kTrackSolverIterations = 15;
+// The bones' pose priors, centred on the reference frame's fit, are this much
+// tighter while tracking (0.05 rad, 12.5 mm): a rib left with one marker in a
+// frame (the others missing or outliers) has a rotation the data do not fix,
+// which the similarity-centred 0.2 rad prior let drift by 13 mm.
+constexpr double kTrackPosePriorScale = 0.25;
 
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame) {
@@ -623,6 +628,9 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   // Frames after the reference: markers only (surfaces belong to the reference).
   d.surfaces.clear();
   d.fit_scale = false;  // bones keep their size: breathing is not a change of scale
+  d.prior = s;
+  d.pose_prior_scale = kTrackPosePriorScale;
+  d.bones_only = options.track_bones_only;
   RegistrationOptions track_options = options;
   track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
   double worst_rms = 0;
@@ -639,10 +647,10 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
       summary.warnings.push_back("frame " + std::to_string(f) +
                                  ": fewer than 3 usable markers, previous pose kept");
     } else {
-      // From the previous frame: one relaxation step of the stiffness
-      // schedule, then the final stiffness; at most kTrackOuterLoops loops.
+      // From the previous frame at the final stiffness (a frame that does
+      // not change is then converged in one loop); at most kTrackOuterLoops.
       const internal::PiecewiseReport pr =
-          internal::RunPiecewise(&d, frame.measured_m, use, track_options, 1,
+          internal::RunPiecewise(&d, frame.measured_m, use, track_options, internal::kFinalStiffnessStep,
                                  std::min(kTrackOuterLoops, options.max_piecewise_iterations), &s);
       st.iterations += pr.iterations;
       if (pr.termination_type != "converged") {
@@ -651,7 +659,9 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
       }
     }
     StageReport fr;
-    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr);
+    // No surface distances per frame: the surfaces belong to the reference
+    // (and measuring them cost more than the frame's fit).
+    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr, false);
     if (fr.markers.count > 0 && fr.markers.rms_m > options.poor_fit_sigma * options.marker_sigma_m) {
       st.termination_type = Worse(st.termination_type, "poor_fit");
       st.message =

@@ -79,10 +79,19 @@ TEST(Twin, NoisyMarkersAndDome) {
     if (run.subject.outlier[i]) {
       EXPECT_TRUE(run.result.marker_outlier[i]) << "outlier " << i << " not flagged";
     }
-  // Issue 9's bar is 3 mm. Measured 2026-12-15: 2.76 mm on the trunk before
-  // its skin layer also followed the diaphragm and the spine (layers bound at
-  // their meshes), 3.22 mm since; the bar is not met yet.
-  EXPECT_LE(E.skin_near_rms_m, 3.5e-3);
+  // ... and no true marker with them: a flagged marker no longer pulls the
+  // fit, so a threshold below the 3D noise (sqrt(3) sigma per axis) kept one
+  // inlier out for good and left the skin near it 7 mm off (3.22 mm RMS).
+  int false_flags = 0;
+  for (size_t i = 0; i < run.subject.outlier.size(); ++i)
+    if (run.result.marker_outlier[i] && !run.subject.outlier[i]) {
+      ++false_flags;
+      std::printf("inlier %zu flagged: residual %.2f mm\n", i, 1e3 * run.result.marker_residual_m[i].norm());
+    }
+  EXPECT_EQ(false_flags, 0);
+  // Issue 9's bar. Measured 2026-12-15: 2.68 mm (ribs 3.48 mm mean, 5.89 mm
+  // worst; generic trunk 30.2 mm, 28.4 mm).
+  EXPECT_LE(E.skin_near_rms_m, 3e-3);
   EXPECT_LE(E.rib_mean_m, 4e-3);
   EXPECT_LE(E.rib_worst_m, 6e-3);
   EXPECT_LE(E.dome_mean_m, 1e-3);
@@ -103,9 +112,8 @@ TEST(Twin, MoreMissingAndOutliersRaiseSkinErrorLittle) {
   Print("30%/10%", hard.errors);
   Print("10%/5%", Noisy().errors);
   EXPECT_NE(hard.summary.termination_type, "failure") << hard.summary.message;
-  // Issue 9's bar is 1.5x. Measured 2026-12-15: 1.29x before the skin layer
-  // also followed the diaphragm and the spine, 1.52x since (not met yet).
-  EXPECT_LE(hard.errors.skin_near_rms_m, 1.6 * Noisy().errors.skin_near_rms_m);
+  // Issue 9's bar. Measured 2026-12-15: 3.60 mm against 2.68 mm, 1.34x.
+  EXPECT_LE(hard.errors.skin_near_rms_m, 1.5 * Noisy().errors.skin_near_rms_m);
 }
 
 TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
@@ -123,14 +131,18 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   RegistrationResult r;
   const RegistrationSummary sum = Register(p, RegistrationOptions(), &r);
   std::printf("%s", sum.FullReport().c_str());
-  EXPECT_NE(sum.termination_type, "failure") << sum.message;
+  // Converged since outliers are flagged by the residual that is fitted (the
+  // distance along the skin's normal), not by the 3D distance to a closest
+  // point that slides from loop to loop (which flagged and unflagged points
+  // until the loop budget ran out).
+  EXPECT_EQ(sum.termination_type, "converged") << sum.message;
   const Errors E = Measure(m, s, r.x_subject);
   Print("auto", E);
   // Captured from 30 degrees and 100 mm (the generic trunk is 240 mm off a
   // flipped fit, 30 mm off the labelled subject). Measured (2026-12-15): skin
-  // 7-8.5 mm RMS, ribs 5.1-5.3 mm mean / 13.5 mm worst, dome 0.1 mm mean. NOT
-  // yet the labelled result's bars (3 mm, 4 mm): unlabelled points fix the
-  // skin only along its normal (the soft tissue may slide along it), so these
+  // 8.9 mm RMS, ribs 5.0 mm mean / 8.6 mm worst, dome 0.1 mm mean. NOT yet
+  // the labelled result's bars (3 mm, 4 mm): unlabelled points fix the skin
+  // only along its normal (the soft tissue may slide along it), so these
   // bounds are what is asserted for now.
   EXPECT_NEAR(r.scale, s.similarity.scale, 0.02);
   EXPECT_LE(E.skin_near_rms_m, 10e-3);
@@ -138,7 +150,12 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   EXPECT_LE(E.dome_mean_m, 1e-3);
 }
 
-TEST(Twin, TrackingFollowsAChangingWarp) {
+struct TrackRun {
+  RegistrationSummary summary;
+  std::vector<Errors> errors;  // per frame
+};
+
+TrackRun TrackChangingWarp(bool bones_only) {
   const sim::Model<double>& m = GenericTrunk().model;
   SubjectOptions so;
   const Subject ref = MakeSubject(m, so);
@@ -152,20 +169,69 @@ TEST(Twin, TrackingFollowsAChangingWarp) {
     frames.push_back(truth.back().frame);
   }
   std::vector<RegistrationResult> per_frame;
-  const RegistrationSummary sum = Track(MakeProblem(m, ref, true), frames, RegistrationOptions(), &per_frame);
+  RegistrationOptions o;
+  o.track_bones_only = bones_only;
+  TrackRun run;
+  run.summary = Track(MakeProblem(m, ref, true), frames, o, &per_frame);
+  std::printf("%s", run.summary.FullReport().c_str());
+  EXPECT_NE(run.summary.termination_type, "failure") << run.summary.message;
+  EXPECT_EQ(per_frame.size(), frames.size());
+  for (size_t f = 0; f < per_frame.size(); ++f) {
+    run.errors.push_back(Measure(m, truth[f], per_frame[f].x_subject));
+    Print(("frame " + std::to_string(f + 1)).c_str(), run.errors.back());
+  }
+  return run;
+}
+
+TEST(Twin, TrackingFollowsAChangingWarp) {
+  const TrackRun run = TrackChangingWarp(false);
+  EXPECT_EQ(run.summary.termination_type, "converged") << run.summary.message;
+  for (size_t f = 0; f < run.errors.size(); ++f) {
+    const Errors& E = run.errors[f];
+    // The static bars: skin 3 mm holds (measured 2026-12-15: 2.46-2.76 mm);
+    // the ribs' 4 mm mean / 6 mm worst do not yet (3.67-4.08 mm mean,
+    // 5.94-6.83 mm worst; the warp grows to 24 mm, above the static twin's
+    // 20 mm, and the spine the ribs hinge on carries no marker: 17-20 mm off).
+    EXPECT_LE(E.skin_near_rms_m, 3e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
+  }
+}
+
+// Bones only: the rigid poses follow the markers, the soft tissue held at
+// the reference frame's fit. Measured 2026-12-15: ribs 3.69-4.08 mm mean,
+// 6.42-6.85 mm worst (as the full tracking); the skin 2.64-3.71 mm and the
+// marker RMS up to 3.25 mm (poor_fit), since this warp also changes the soft
+// tissue.
+TEST(Twin, TrackingBonesOnly) {
+  const TrackRun run = TrackChangingWarp(true);
+  EXPECT_NE(run.summary.termination_type, "no_convergence") << run.summary.message;
+  for (size_t f = 0; f < run.errors.size(); ++f) {
+    const Errors& E = run.errors[f];
+    EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
+    EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
+  }
+}
+
+// A frame that does not change converges at once: one outer loop, the
+// previous frame's fit kept. (The first tracked frame re-fits the reference
+// without its surfaces and with the tracking priors, so it may take one
+// loop more and move the unobserved diaphragm.)
+TEST(Twin, TrackingIdenticalFramesConvergeAtOnce) {
+  const sim::Model<double>& m = GenericTrunk().model;
+  const NoisyRun& run = Noisy();
+  const std::vector<MarkerFrame> frames(4, run.subject.frame);
+  std::vector<RegistrationResult> per_frame;
+  const RegistrationSummary sum =
+      Track(MakeProblem(m, run.subject, true), frames, RegistrationOptions(), &per_frame);
   std::printf("%s", sum.FullReport().c_str());
-  EXPECT_NE(sum.termination_type, "failure") << sum.message;
+  EXPECT_EQ(sum.termination_type, "converged") << sum.message;
+  ASSERT_EQ(sum.stages.back().name, "tracking");
+  EXPECT_LE(sum.stages.back().iterations, static_cast<int>(frames.size()) + 1);
   ASSERT_EQ(per_frame.size(), frames.size());
-  for (size_t f = 0; f < frames.size(); ++f) {
-    const Errors E = Measure(m, truth[f], per_frame[f].x_subject);
-    Print(("frame " + std::to_string(f + 1)).c_str(), E);
-    // The static bars (skin 3 mm, ribs 4 / 6 mm) do not hold yet. Measured
-    // 2026-12-15: skin 2.8-3.0 mm, ribs 3.9-4.1 mm mean and 6.8-9.0 mm worst
-    // on the trunk before its skin layer also followed the diaphragm and the
-    // spine; skin 3.1-4.2 mm and ribs up to 12 mm worst since.
-    EXPECT_LE(E.skin_near_rms_m, 4.5e-3) << "frame " << f + 1;
-    EXPECT_LE(E.rib_mean_m, 4.5e-3) << "frame " << f + 1;
-    EXPECT_LE(E.rib_worst_m, 12.5e-3) << "frame " << f + 1;
+  for (size_t f = 1; f < frames.size(); ++f) {
+    const double moved = (per_frame[f].x_subject - per_frame[f - 1].x_subject).colwise().norm().maxCoeff();
+    EXPECT_LE(moved, 1e-4) << "frame " << f;
   }
 }
 

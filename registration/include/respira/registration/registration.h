@@ -134,6 +134,9 @@ struct RegistrationOptions {
   // last one, with the outliers and the stiffness schedule settled and Ceres
   // converged; else "no_convergence" after max_piecewise_iterations.
   double outer_tolerance_m = 1e-4;
+  // Tracking (Track) fits only the rigid poses of the bones, the elastic
+  // deformation and the layer corrections held at the reference frame's.
+  bool track_bones_only = false;
   // ---- bounds checked on the result ("poor_fit" when broken)
   double poor_fit_sigma = 3.0;    // inlier marker RMS (3D) <= this * marker_sigma_m
   double joint_gap_max_m = 1e-3;  // joint anchors apart by at most this
@@ -211,8 +214,11 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // first with Register) starting from the previous frame's result: the
 // similarity and its scale are kept, the rigid poses and the elastic
 // deformation are re-fitted from the markers (surfaces belong to the
-// reference frame), at most 4 outer loops of 15 Ceres iterations per frame.
-// per_frame gets one result per frame.
+// reference frame) at the final graph stiffness, this frame's outliers
+// flagged before the first solve, the priors centred on the reference fit
+// (bones 4x tighter), at most 4 outer loops of 15 Ceres iterations per frame;
+// a frame that does not change converges in one loop.
+// per_frame gets one result per frame (without surface_distance).
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame);
 
