@@ -37,7 +37,7 @@ install(TARGETS ${_targets} EXPORT respiraTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 # A module may have no public headers yet (git keeps no empty include/).
-foreach(_m sim data_io phantoms registration calibration)
+foreach(_m sim data_io phantoms registration calibration report)
   if(IS_DIRECTORY ${PROJECT_SOURCE_DIR}/${_m}/include)
     install(DIRECTORY ${PROJECT_SOURCE_DIR}/${_m}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   endif()
