@@ -9,8 +9,8 @@
 namespace respira::report {
 
 bool ReportOptions::IsValid(std::string* error) const {
-  if (!(percentile > 0.0 && percentile <= 100.0)) {
-    if (error) *error = "percentile must be in (0, 100], got " + std::to_string(percentile);
+  if (title.find('\0') != std::string::npos) {
+    if (error) *error = "the title holds a NUL character";
     return false;
   }
   return true;

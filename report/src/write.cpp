@@ -1,68 +1,231 @@
-// WriteReport: ReportData -> report.html, report.json, CSV, VTK.
+// WriteReport: ReportData -> report.html, report.json, CSV tables, VTK files.
+#include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "report_data.h"
 #include "respira/data_io/atomic_file.h"
+#include "respira/data_io/vtk_output.h"
 
 namespace respira::report {
 
 namespace {
 
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
+using Json = nlohmann::json;
+
+Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+Json StatsJson(const ErrorStats& s) {
+  return {{"count", s.count}, {"mean_m", Num(s.mean_m)}, {"rms_m", Num(s.rms_m)}, {"max_m", Num(s.max_m)},
+          {"p95_m", Num(s.p95_m)}};
 }
 
-nlohmann::json ReportJson(const ReportData& d) {
-  nlohmann::json j;
+Json StatesJson(const StateErrors& e) {
+  return {{"generic", StatsJson(e.generic)},
+          {"registered", StatsJson(e.registered)},
+          {"calibrated", StatsJson(e.calibrated)}};
+}
+
+Json ReportJson(const ReportData& d) {
+  Json j;
   j["format"] = "respira-report";
   j["version"] = 1;
   j["subject_id"] = d.subject_id;
   j["status"] = d.status;
-  j["parameters"] = nlohmann::json::array();
-  j["errors"] = {{"markers", nlohmann::json::object()},
-                 {"regions", nlohmann::json::array()},
-                 {"surfaces", nlohmann::json::array()}};
-  j["loop"] = nlohmann::json::object();
+  j["title"] = d.title;
+  j["clock"] = {{"method", d.clock_method}, {"marker_time_offset_s", d.marker_time_offset_s}};
+  Json params = Json::array();
+  for (const auto& p : d.parameters) {
+    Json q{{"name", p.name},
+           {"value", Num(p.value)},
+           {"standard_error", Num(p.standard_error)},
+           {"ci95", std::isfinite(p.ci95_lo) ? Json::array({p.ci95_lo, p.ci95_hi}) : Json(nullptr)},
+           {"identifiable", p.identifiable},
+           {"at_bound", p.at_bound},
+           {"lower", Num(p.lower)},
+           {"upper", Num(p.upper)}};
+    if (std::isfinite(p.truth)) {
+      q["truth"] = p.truth;
+      q["relative_error"] = Num(p.truth != 0 ? (p.value - p.truth) / p.truth : NAN);
+    }
+    params.push_back(q);
+  }
+  j["parameters"] = params;
+  Json markers = StatesJson(d.markers);
+  markers["note"] =
+      "generic, registered: the registration's reference frame; calibrated: every marker frame of the cycle pooled";
+  Json each = Json::array();
+  for (const auto& m : d.per_marker) {
+    Json e = StatesJson(m.errors);
+    e["label"] = m.label;
+    e["region"] = m.region;
+    each.push_back(e);
+  }
+  Json regions = Json::array();
+  for (const auto& r : d.per_region) {
+    Json e = StatesJson(r.errors);
+    e["region"] = r.region;
+    regions.push_back(e);
+  }
+  Json surfaces = Json::array();
+  for (const auto& s : d.surfaces)
+    surfaces.push_back({{"phase", s.phase},
+                        {"time_s", Num(s.time_s)},
+                        {"state", s.state},
+                        {"count", s.stats.count},
+                        {"mean_m", Num(s.stats.mean_m)},
+                        {"rms_m", Num(s.stats.rms_m)},
+                        {"max_m", Num(s.stats.max_m)},
+                        {"p95_m", Num(s.stats.p95_m)},
+                        {"hausdorff_m", Num(s.hausdorff_m)}});
+  j["errors"] = {{"markers", markers}, {"per_marker", each}, {"regions", regions}, {"surfaces", surfaces}};
+  const LoopData& L = d.loop;
+  j["loop"] = {{"hysteresis_area_measured", Num(L.hysteresis_area_measured_J)},
+               {"hysteresis_area_simulated", Num(L.hysteresis_area_simulated_J)},
+               {"hysteresis_area_unit", "J (Pa m3)"},
+               {"compliance_m3_per_Pa", Num(L.compliance_m3_per_Pa)},
+               {"compliance_measured_m3_per_Pa", Num(L.compliance_measured_m3_per_Pa)},
+               {"tidal_volume_m3", Num(L.tidal_volume_m3)},
+               {"tidal_volume_measured_m3", Num(L.tidal_volume_measured_m3)},
+               {"r_squared", Num(L.r_squared)},
+               {"columns",
+                {{"measured_volume", L.volume_column},
+                 {"measured_pressure", L.pressure_column},
+                 {"simulated_volume", L.simulated_volume_column},
+                 {"simulated_pressure", L.simulated_pressure_column}}}};
   j["warnings"] = d.warnings;
-  j["stages"] = nlohmann::json::array();
+  j["stages"] = Json::array();
   for (const auto& s : d.stages)
-    j["stages"].push_back({{"name", s.name}, {"status", s.status}, {"wall_time_s", s.wall_time_s}});
+    j["stages"].push_back({{"name", s.name}, {"status", s.status}, {"wall_time_s", Num(s.wall_time_s)}});
   return j;
 }
 
-std::string Html(const ReportData& d) {
-  std::ostringstream h;
-  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << Escape(d.title)
-    << "</title></head><body>\n<h1>" << Escape(d.title) << "</h1>\n";
-  h << "<table id=\"table-stages\"><tr><th>stage</th><th>status</th><th>wall time (s)</th></tr>\n";
-  for (const auto& s : d.stages)
-    h << "<tr><td>" << Escape(s.name) << "</td><td>" << Escape(s.status) << "</td><td>" << s.wall_time_s
-      << "</td></tr>\n";
-  h << "</table>\n<ul id=\"warnings\">";
-  for (const auto& w : d.warnings) h << "<li>" << Escape(w) << "</li>";
-  h << "</ul>\n</body></html>\n";
-  return h.str();
+std::string Cell(double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string CsvText(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+void StatsCells(std::ostringstream& o, const ErrorStats& s) {
+  o << "," << s.count << "," << Cell(s.mean_m) << "," << Cell(s.rms_m) << "," << Cell(s.max_m) << ","
+    << Cell(s.p95_m);
+}
+
+void WriteCsvTables(const std::string& dir, const ReportData& d) {
+  const char* stats_header = "count,mean_m,rms_m,max_m,p95_m";
+  {
+    std::ostringstream o;
+    o << "label,region,state," << stats_header << "\n";
+    auto rows = [&](const std::string& label, const std::string& region, const StateErrors& e) {
+      for (const auto& [state, s] : {std::pair<const char*, const ErrorStats*>{"generic", &e.generic},
+                                     {"registered", &e.registered},
+                                     {"calibrated", &e.calibrated}}) {
+        o << CsvText(label) << "," << CsvText(region) << "," << state;
+        StatsCells(o, *s);
+        o << "\n";
+      }
+    };
+    rows("(all)", "", d.markers);
+    for (const auto& m : d.per_marker) rows(m.label, m.region, m.errors);
+    data_io::WriteFileAtomically(dir + "/marker_errors.csv", o.str());
+  }
+  {
+    std::ostringstream o;
+    o << "region,state," << stats_header << "\n";
+    for (const auto& r : d.per_region)
+      for (const auto& [state, s] : {std::pair<const char*, const ErrorStats*>{"generic", &r.errors.generic},
+                                     {"registered", &r.errors.registered},
+                                     {"calibrated", &r.errors.calibrated}}) {
+        o << CsvText(r.region) << "," << state;
+        StatsCells(o, *s);
+        o << "\n";
+      }
+    data_io::WriteFileAtomically(dir + "/region_errors.csv", o.str());
+  }
+  {
+    std::ostringstream o;
+    o << "phase,time_s,state," << stats_header << ",hausdorff_m\n";
+    for (const auto& s : d.surfaces) {
+      o << s.phase << "," << Cell(s.time_s) << "," << s.state;
+      StatsCells(o, s.stats);
+      o << "," << Cell(s.hausdorff_m) << "\n";
+    }
+    data_io::WriteFileAtomically(dir + "/surface_distances.csv", o.str());
+  }
+  {
+    std::ostringstream o;
+    o << "time_s";
+    for (const auto& l : d.series.labels) o << "," << CsvText(l + ".error_m");
+    o << "\n";
+    for (Eigen::Index r = 0; r < d.series.error_m.rows(); ++r) {
+      o << Cell(d.series.time_s[static_cast<size_t>(r)]);
+      for (Eigen::Index c = 0; c < d.series.error_m.cols(); ++c) o << "," << Cell(d.series.error_m(r, c));
+      o << "\n";
+    }
+    data_io::WriteFileAtomically(dir + "/marker_error_over_time.csv", o.str());
+  }
+  {
+    std::ostringstream o;
+    o << "name,value,standard_error,ci95_lo,ci95_hi,lower,upper,identifiable,at_bound,truth\n";
+    for (const auto& p : d.parameters)
+      o << CsvText(p.name) << "," << Cell(p.value) << "," << Cell(p.standard_error) << "," << Cell(p.ci95_lo) << ","
+        << Cell(p.ci95_hi) << "," << Cell(p.lower) << "," << Cell(p.upper) << "," << (p.identifiable ? 1 : 0) << ","
+        << (p.at_bound ? 1 : 0) << "," << Cell(p.truth) << "\n";
+    data_io::WriteFileAtomically(dir + "/parameters.csv", o.str());
+  }
+  {
+    const LoopData& L = d.loop;
+    std::ostringstream o;
+    o << "quantity,measured,simulated,unit\n"
+      << "hysteresis_area," << Cell(L.hysteresis_area_measured_J) << "," << Cell(L.hysteresis_area_simulated_J)
+      << ",J\n"
+      << "compliance_at_mid_volume," << Cell(L.compliance_measured_m3_per_Pa) << "," << Cell(L.compliance_m3_per_Pa)
+      << ",m3_per_Pa\n"
+      << "tidal_volume," << Cell(L.tidal_volume_measured_m3) << "," << Cell(L.tidal_volume_m3) << ",m3\n"
+      << "r_squared_volume,," << Cell(L.r_squared) << ",1\n";
+    data_io::WriteFileAtomically(dir + "/loop.csv", o.str());
+  }
+}
+
+// The diaphragm per phase with its point-to-surface distance: the measured
+// dome (subject frame) with distance_m to the simulated surface, and the
+// simulated dome with distance_m to the measured one.
+void WriteVtk(const std::string& dir, const ReportData& d) {
+  for (const auto& ps : d.phase_surfaces) {
+    char name[64];
+    auto column = [](const std::vector<double>& v) {
+      Eigen::MatrixXd m(static_cast<Eigen::Index>(v.size()), 1);
+      for (size_t i = 0; i < v.size(); ++i) m(static_cast<Eigen::Index>(i), 0) = v[i];
+      return m;
+    };
+    std::snprintf(name, sizeof name, "/diaphragm_measured_phase%02d.vtp", ps.phase);
+    data_io::WritePolyDataFrame(dir + name, ps.measured.V, ps.measured.F, {{"distance_m", column(ps.distance_m)}});
+    std::snprintf(name, sizeof name, "/diaphragm_simulated_phase%02d.vtp", ps.phase);
+    data_io::WritePolyDataFrame(dir + name, ps.simulated.V, ps.simulated.F,
+                                {{"distance_m", column(ps.simulated_distance_m)}});
+  }
 }
 
 }  // namespace
 
 std::string WriteReport(const std::string& report_dir, const ReportData& data) {
   data_io::MakeDirectories(report_dir);
+  WriteCsvTables(report_dir, data);
+  WriteVtk(report_dir, data);
   data_io::WriteFileAtomically(report_dir + "/report.json", ReportJson(data).dump(2) + "\n");
+  // The page last: its presence means the report is complete.
   const std::string html_path = report_dir + "/report.html";
-  data_io::WriteFileAtomically(html_path, Html(data));
+  data_io::WriteFileAtomically(html_path, ReportHtml(data));
   return html_path;
 }
 

@@ -26,9 +26,7 @@ namespace respira::report {
 
 struct ReportOptions {
   bool quiet = false;   // the library never prints; kept for the command's convenience
-  std::string title;    // the report's title; empty: from fit.json / the run directory's name
-  // Percentile reported next to mean, RMS and max (the contract's "p95").
-  double percentile = 95.0;
+  std::string title;    // the report's title; empty: fit.json's "title", else "respira fit report: <id>"
   bool IsValid(std::string* error) const;
 };
 
