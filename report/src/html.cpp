@@ -92,7 +92,7 @@ std::string MarkerErrorFigure(const ReportData& d) {
 // triangles coloured by the mean distance of their corners to the simulated
 // surface; one shared colour scale.
 std::string SurfaceFigure(const ReportData& d) {
-  const int panel = 250, gap = 12, bar = 80;
+  const int panel = 250, gap = 12, bar = 110;
   const size_t n = d.phase_surfaces.size();
   const int width = std::max<int>(400, static_cast<int>(n) * (panel + gap) + bar + 20), height = panel + 60;
   double lo = 0, hi = 0;

@@ -1,0 +1,169 @@
+// report.html in headless Chromium (issue 11, section 2): every figure and
+// table is in the rendered DOM, the screenshot is not blank, and no console
+// error is logged. A page with a deliberate script error checks that the
+// console check can fail. Skipped only if Chromium is not installed.
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "report/run_fixture.h"
+#include "respira/report/report.h"
+
+namespace fs = std::filesystem;
+namespace rr = respira::report;
+
+namespace {
+
+std::string FindChromium() {
+  for (const char* p : {"/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"})
+    if (fs::exists(p)) return p;
+  return "";
+}
+
+struct ShellRun {
+  int status = -1;
+  std::string out;
+};
+
+// Runs a shell command, capturing its stdout.
+ShellRun Shell(const std::string& command) {
+  ShellRun r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 65536> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  r.status = pclose(pipe);
+  return r;
+}
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+class Chromium {
+ public:
+  Chromium(std::string binary, fs::path work) : binary_(std::move(binary)), work_(std::move(work)) {}
+  std::string Flags() const {
+    return " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run "
+           "--user-data-dir=" + (work_ / "profile").string() + " ";
+  }
+  ShellRun DumpDom(const fs::path& html) const {
+    return Shell("timeout 120 " + binary_ + Flags() + "--dump-dom file://" + html.string() + " 2>/dev/null");
+  }
+  // Screenshot; returns the console log (stderr).
+  std::string Screenshot(const fs::path& html, const fs::path& png) const {
+    const fs::path log = work_ / "chromium_stderr.txt";
+    Shell("timeout 120 " + binary_ + Flags() + "--enable-logging=stderr --v=0 --screenshot=" + png.string() +
+          " --window-size=1280,4000 file://" + html.string() + " >/dev/null 2>" + log.string());
+    return ReadAll(log);
+  }
+
+ private:
+  std::string binary_;
+  fs::path work_;
+};
+
+// Console errors in Chromium's log: an uncaught exception, or a console
+// message at error level.
+std::vector<std::string> ConsoleErrors(const std::string& log) {
+  std::vector<std::string> errors;
+  std::istringstream in(log);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.find("Uncaught") != std::string::npos || line.find("ERROR:CONSOLE") != std::string::npos ||
+        (line.find(":CONSOLE") != std::string::npos && line.find("rror") != std::string::npos))
+      errors.push_back(line);
+  return errors;
+}
+
+size_t Count(const std::string& s, const std::string& what) {
+  size_t n = 0;
+  for (size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + what.size())) ++n;
+  return n;
+}
+
+// The element with id="id" and its content up to the matching close of `tag` (no nesting of that tag).
+std::string Element(const std::string& dom, const std::string& tag, const std::string& id) {
+  const size_t open = dom.find("<" + tag + " id=\"" + id + "\"");
+  if (open == std::string::npos) return "";
+  const size_t close = dom.find("</" + tag + ">", open);
+  return close == std::string::npos ? "" : dom.substr(open, close - open);
+}
+
+}  // namespace
+
+TEST(ReportHtml, RendersEveryFigureAndTableInHeadlessChromium) {
+  const std::string chromium = FindChromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  const fs::path dir = fs::temp_directory_path() / "respira_report_html_test";
+  respira::report::testing::WriteSyntheticRun(dir);
+  const rr::ReportSummary s = rr::BuildReport(dir.string(), rr::ReportOptions{});
+  ASSERT_TRUE(s.ok);
+  const std::string html = ReadAll(s.html_path);
+  // Self-contained: nothing fetched from anywhere.
+  EXPECT_FALSE(std::regex_search(html, std::regex(R"((src|href)\s*=\s*"(https?:|//))")));
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+
+  const Chromium c(chromium, dir);
+  const ShellRun dom = c.DumpDom(s.html_path);
+  ASSERT_EQ(dom.status, 0) << dom.out;
+  // Each figure is an <svg> with its data drawn.
+  const std::string markers = Element(dom.out, "svg", "fig-marker-error-time");
+  EXPECT_EQ(Count(markers, "class=\"series\""), 3u) << "one line per marker";
+  EXPECT_EQ(Count(markers, "class=\"band\""), 3u) << "the three phases shaded";
+  const std::string surfaces = Element(dom.out, "svg", "fig-surface-distance");
+  EXPECT_EQ(Count(surfaces, "class=\"phase-map\""), 3u);
+  EXPECT_EQ(Count(surfaces, "<polygon"), 3u * 32u) << "every triangle of the three domes";
+  EXPECT_EQ(Count(surfaces, "class=\"colourbar\""), 1u);
+  const std::string loop = Element(dom.out, "svg", "fig-vp-loop");
+  EXPECT_EQ(Count(loop, "<circle"), 200u + 1u) << "200 measured samples and the legend's symbol";
+  EXPECT_NE(loop.find("<path class=\"series\""), std::string::npos);
+  const std::string params = Element(dom.out, "svg", "fig-parameters");
+  EXPECT_EQ(Count(params, "class=\"errorbar\""), 1u) << "k_lungs has an interval, damping none";
+  EXPECT_NE(params.find("truth"), std::string::npos);
+  for (const char* id : {"table-summary", "table-markers", "table-regions", "table-per-marker", "table-surfaces",
+                         "table-loop", "table-parameters", "table-stages", "table-provenance", "table-inputs"})
+    EXPECT_NE(dom.out.find(std::string("<table id=\"") + id + "\""), std::string::npos) << id;
+  EXPECT_EQ(Count(Element(dom.out, "table", "table-per-marker"), "<tr>"), 2u + 3u);
+  EXPECT_EQ(Count(Element(dom.out, "table", "table-stages"), "<tr>"), 1u + 5u);
+  EXPECT_EQ(Count(Element(dom.out, "ul", "warnings"), "<li>"), s.warnings.size());
+
+  const fs::path png = dir / "report.png";
+  const std::string log = c.Screenshot(s.html_path, png);
+  EXPECT_TRUE(ConsoleErrors(log).empty()) << ConsoleErrors(log).front();
+  const cv::Mat image = cv::imread(png.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty()) << png;
+  EXPECT_EQ(image.cols, 1280);
+  EXPECT_EQ(image.rows, 4000);
+  int non_white = 0, viridis = 0;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      const cv::Vec3b p = image.at<cv::Vec3b>(y, x);  // BGR
+      if (p[0] < 240 || p[1] < 240 || p[2] < 240) ++non_white;
+      if (p[0] > 60 && p[2] < 100 && p[1] < 60) ++viridis;  // the map's dark purple end
+    }
+  const double fraction = static_cast<double>(non_white) / (image.rows * image.cols);
+  EXPECT_GT(fraction, 0.03) << "the page looks blank";
+  EXPECT_GT(viridis, 1000) << "the colour-mapped domes are not drawn";
+}
+
+TEST(ReportHtml, ConsoleCheckCatchesAScriptError) {
+  const std::string chromium = FindChromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  const fs::path dir = fs::temp_directory_path() / "respira_report_html_negative";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path page = dir / "bad.html";
+  std::ofstream(page) << "<!DOCTYPE html><html><body><p>x</p><script>undefinedFunction();</script></body></html>";
+  const std::string log = Chromium(chromium, dir).Screenshot(page, dir / "bad.png");
+  EXPECT_FALSE(ConsoleErrors(log).empty()) << log;
+}
