@@ -113,6 +113,7 @@ class Collector {
     ReadRegistration();
     ReadCalibratedMarkers();
     ReadSurfaces();
+    ReadRegisteredSubject();
     ReadLoop();
     ReadParameters();
     AssembleStateErrors();
@@ -155,6 +156,7 @@ class Collector {
       d_.marker_time_offset_s = std::isfinite(OptionalNumber(*clock, "marker_time_offset_s"))
                                     ? OptionalNumber(*clock, "marker_time_offset_s")
                                     : 0.0;
+      if (clock->Has("reference_phase")) d_.reference_phase = static_cast<int>(clock->Child("reference_phase").Integer(0, 99));
       const char* key = clock->Has("phase_times_simulation_s") ? "phase_times_simulation_s" : "phase_times_s";
       if (auto t = clock->Optional(key))
         for (size_t k = 0; k < t->ArraySize(); ++k) d_.phase_times_s.push_back(t->At(k).Number());
@@ -283,8 +285,9 @@ class Collector {
           const bool outlier = m.Has("outlier") && m.Child("outlier").Bool();
           const double dist = OptionalNumber(m, "distance_m");
           if (!outlier && std::isfinite(dist)) row.errors.registered = ComputeErrorStats({dist});
+          row.measured_m = Vector3OrNaN(m, "measured_m");
+          row.model_m = Vector3OrNaN(m, "model_m");
           d_.per_marker.push_back(row);
-          (void)Vector3OrNaN(m, "measured_m");  // validated: a malformed point is an error
         }
       }
     }
@@ -401,9 +404,10 @@ class Collector {
   }
 
   void ReadSurfaces() {
-    const int ref_phase = 0;
+    const int ref_phase = d_.reference_phase;
     // Generic and registered: at the registered (reference) phase.
-    const double ref_time = d_.phase_times_s.empty() ? 0.0 : d_.phase_times_s[static_cast<size_t>(ref_phase)];
+    const double ref_time =
+        static_cast<size_t>(ref_phase) < d_.phase_times_s.size() ? d_.phase_times_s[static_cast<size_t>(ref_phase)] : 0.0;
     if (!surface_name_.empty() && generic_surfaces_.count(surface_name_))
       d_.surfaces.push_back({ref_phase, ref_time, "generic", generic_surfaces_[surface_name_], kNaN});
     if (registered_surface_.available())
@@ -439,6 +443,34 @@ class Collector {
                               "(no calibrated surface distances)");
     else if (missing > 0)
       Warn(Path("simulate") + ": " + std::to_string(missing) + " MRI phase(s) without a simulated diaphragm");
+  }
+
+  // The registered subject's diaphragm (register/subject/scene.json's region
+  // "diaphragm") against the measured dome of the reference phase.
+  void ReadRegisteredSubject() {
+    const std::string path = Path("register/subject/scene.json");
+    const auto j = ReadJsonIfPresent(path);
+    if (!j) return;
+    const Node root(*j, "", &path);
+    auto regions = root.Optional("regions");
+    if (!regions) return;
+    for (size_t k = 0; k < regions->ArraySize(); ++k) {
+      const Node r = regions->At(k);
+      if (OptionalString(r, "name") != "diaphragm" || !r.Has("mesh")) continue;
+      const Node mesh = r.Child("mesh");
+      if (!mesh.Has("file")) return;
+      const std::string file = (fs::path(path).parent_path() / mesh.Child("file").String()).string();
+      const std::string units = OptionalString(mesh, "units");
+      d_.registered_diaphragm =
+          data_io::ReadMesh(file, units == "mm" ? data_io::LengthUnit::kMillimetre : data_io::LengthUnit::kMetre)
+              .InMetres();
+      for (const auto& ps : d_.phase_surfaces)
+        if (ps.phase == d_.reference_phase)
+          d_.registered_diaphragm_distance_m = PointToSurfaceDistances(d_.registered_diaphragm.V, ps.measured);
+      if (d_.registered_diaphragm_distance_m.empty())
+        d_.registered_diaphragm_distance_m.assign(static_cast<size_t>(d_.registered_diaphragm.V.rows()), kNaN);
+      return;
+    }
   }
 
   // The columns of the volume / pressure loop: in the measured file, the first

@@ -80,6 +80,8 @@ struct StateErrors {
 struct MarkerRow {
   std::string label, region;
   StateErrors errors;
+  // registration.json: the measured point and its model point at the reference frame (m, NaN if absent).
+  Eigen::Vector3d measured_m = Eigen::Vector3d::Constant(kNaN), model_m = Eigen::Vector3d::Constant(kNaN);
 };
 
 struct RegionRow {
@@ -150,6 +152,11 @@ struct ReportData {
   std::vector<RegionRow> per_region;
   std::vector<SurfaceRow> surfaces;
   std::vector<PhaseSurface> phase_surfaces;
+  int reference_phase = 0;  // the MRI phase registered
+  // The registered subject's diaphragm (register/subject/, subject frame, m)
+  // with each vertex's distance to the measured dome of the reference phase.
+  data_io::Mesh registered_diaphragm;
+  std::vector<double> registered_diaphragm_distance_m;
   MarkerSeries series;
   LoopData loop;
   std::vector<ParameterRow> parameters;

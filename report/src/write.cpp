@@ -200,14 +200,35 @@ void WriteCsvTables(const std::string& dir, const ReportData& d) {
 // The diaphragm per phase with its point-to-surface distance: the measured
 // dome (subject frame) with distance_m to the simulated surface, and the
 // simulated dome with distance_m to the measured one.
+// The registered subject: its diaphragm with distance_m to the measured
+// reference dome, and the measured markers with residual_m (measured - model)
+// and distance_m.
 void WriteVtk(const std::string& dir, const ReportData& d) {
+  auto column = [](const std::vector<double>& v) {
+    Eigen::MatrixXd m(static_cast<Eigen::Index>(v.size()), 1);
+    for (size_t i = 0; i < v.size(); ++i) m(static_cast<Eigen::Index>(i), 0) = v[i];
+    return m;
+  };
+  if (d.registered_diaphragm.V.rows() > 0)
+    data_io::WritePolyDataFrame(dir + "/registered_diaphragm_error.vtp", d.registered_diaphragm.V,
+                                d.registered_diaphragm.F, {{"distance_m", column(d.registered_diaphragm_distance_m)}});
+  std::vector<const MarkerRow*> placed;
+  for (const auto& m : d.per_marker)
+    if (m.measured_m.allFinite() && m.model_m.allFinite()) placed.push_back(&m);
+  if (!placed.empty()) {
+    Eigen::MatrixX3d P(static_cast<Eigen::Index>(placed.size()), 3);
+    Eigen::MatrixXd residual(P.rows(), 3), distance(P.rows(), 1);
+    for (size_t i = 0; i < placed.size(); ++i) {
+      const auto r = static_cast<Eigen::Index>(i);
+      P.row(r) = placed[i]->measured_m.transpose();
+      residual.row(r) = (placed[i]->measured_m - placed[i]->model_m).transpose();
+      distance(r, 0) = residual.row(r).norm();
+    }
+    data_io::WritePolyDataFrame(dir + "/registered_markers.vtp", P, Eigen::Matrix<int, Eigen::Dynamic, 3>(0, 3),
+                                {{"residual_m", residual}, {"distance_m", distance}});
+  }
   for (const auto& ps : d.phase_surfaces) {
     char name[64];
-    auto column = [](const std::vector<double>& v) {
-      Eigen::MatrixXd m(static_cast<Eigen::Index>(v.size()), 1);
-      for (size_t i = 0; i < v.size(); ++i) m(static_cast<Eigen::Index>(i), 0) = v[i];
-      return m;
-    };
     std::snprintf(name, sizeof name, "/diaphragm_measured_phase%02d.vtp", ps.phase);
     data_io::WritePolyDataFrame(dir + name, ps.measured.V, ps.measured.F, {{"distance_m", column(ps.distance_m)}});
     std::snprintf(name, sizeof name, "/diaphragm_simulated_phase%02d.vtp", ps.phase);

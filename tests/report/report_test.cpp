@@ -165,6 +165,11 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
     EXPECT_NEAR(s.hausdorff_m, (9.0 + 0.5 * p) * h, kTol) << "phase " << p;
   }
 
+  // The registered subject's diaphragm against the reference dome.
+  ASSERT_EQ(d.registered_diaphragm_distance_m.size(), 3u);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(d.registered_diaphragm_distance_m[static_cast<size_t>(k)], (3 + k) * FixtureTruth::kHeightUnit, kTol);
+
   // The loop.
   using T = FixtureTruth;
   const rr::LoopData& L = d.loop;
@@ -223,6 +228,7 @@ TEST(BuildReport, WritesJsonCsvAndVtkWithTheSameNumbers) {
   EXPECT_FALSE(j.at("warnings").empty());
   for (const char* f : {"marker_errors.csv", "region_errors.csv", "surface_distances.csv",
                         "marker_error_over_time.csv", "parameters.csv", "loop.csv", "diaphragm_measured_phase00.vtp",
+                        "registered_diaphragm_error.vtp", "registered_markers.vtp",
                         "diaphragm_simulated_phase02.vtp"})
     EXPECT_TRUE(fs::exists(dir / "report" / f)) << f;
   // The CSV holds the same number as the JSON.

@@ -124,6 +124,23 @@ inline void WriteSyntheticRun(const fs::path& dir) {
     data_io::WriteMesh((dir / name).string(), Plane());
   }
 
+  // The registered subject's diaphragm: one triangle under three corners of
+  // the measured dome (all of whose heights are >= 0), 3, 4 and 5 h deep, so
+  // its vertices are exactly 3, 4 and 5 h from the dome.
+  {
+    data_io::Mesh tri;
+    const double L = 4 * T::kSpacing, h = T::kHeightUnit;
+    tri.V.resize(3, 3);
+    tri.V << 0, 0, -3 * h, L, 0, -4 * h, L, L, -5 * h;
+    tri.F.resize(1, 3);
+    tri.F << 0, 1, 2;
+    fs::create_directories(dir / "register/subject");
+    data_io::WriteMesh((dir / "register/subject/diaphragm.ply").string(), tri);
+    WriteJson(dir / "register/subject/scene.json",
+              {{"regions", {{{"name", "skin"}, {"mesh", {{"file", "skin.ply"}, {"units", "m"}}}},
+                            {{"name", "diaphragm"}, {"mesh", {{"file", "diaphragm.ply"}, {"units", "m"}}}}}}});
+  }
+
   // Loop.
   std::string vp = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa\n";
   std::string mon = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,abdomen_compartment.volume_m3\n";
@@ -221,6 +238,7 @@ inline void WriteSyntheticRun(const fs::path& dir) {
               {{"method", "acquisition_time"},
                {"phase_times_s", {0.0, 0.4, 0.8}},
                {"phase_times_simulation_s", {0.0, 0.4, 0.8}},
+               {"reference_phase", 0},
                {"marker_time_offset_s", 0.0}}},
              {"inputs", {{"markers", markers_path}, {"curves", {"inputs/vp.csv"}}}},
              {"truth", {{"parameters", {{{"name", "k_lungs"}, {"truth", 100.0}}}}}}});
