@@ -41,6 +41,9 @@ target_include_directories(respira_report_tests PRIVATE ${PROJECT_SOURCE_DIR}/re
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 target_link_libraries(respira_report_tests PRIVATE opencv_core opencv_imgcodecs)
 target_include_directories(respira_report_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+if(TARGET respira)
+  add_dependencies(respira_report_tests respira)
+endif()
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
 if(TARGET respira_apps_tests AND TARGET respira)
