@@ -3,14 +3,14 @@
 // DIR is a cohort directory and the per-subject reports become one table.
 //
 // Exit codes: 0 report written; 2 bad input (a malformed file of the run).
+#include "respira/report/report.h"
+
 #include <cstdio>
 #include <memory>
-
 #include <nlohmann/json.hpp>
 
 #include "commands/commands.h"
 #include "exit_codes.h"
-#include "respira/report/report.h"
 
 namespace respira::apps {
 
@@ -30,9 +30,13 @@ int RunReport(const ReportArgs& a) {
       a.cohort ? report::BuildCohortReport(a.dir, options) : report::BuildReport(a.dir, options);
   if (a.log_json) {
     for (const auto& w : s.warnings)
-      std::printf("%s\n", nlohmann::json{{"event", "warning"}, {"stage", "report"}, {"message", w}}.dump().c_str());
-    std::printf("%s\n", nlohmann::json{{"event", "summary"}, {"stage", "report"}, {"message", s.BriefReport()},
-                                       {"html_path", s.html_path}, {"ok", s.ok}}
+      std::printf("%s\n",
+                  nlohmann::json{{"event", "warning"}, {"stage", "report"}, {"message", w}}.dump().c_str());
+    std::printf("%s\n", nlohmann::json{{"event", "summary"},
+                                       {"stage", "report"},
+                                       {"message", s.BriefReport()},
+                                       {"html_path", s.html_path},
+                                       {"ok", s.ok}}
                             .dump()
                             .c_str());
   } else {
@@ -53,7 +57,8 @@ void AddReportCommand(CLI::App& app, CommandRunner& run) {
       "Exit codes: 0 report written; 2 bad input.");
   cmd->add_option("dir", args->dir, "Run directory of `respira fit` (or a cohort directory with --cohort)")
       ->required();
-  cmd->add_flag("--cohort", args->cohort, "DIR is a cohort: one table from every DIR/<id>/report/report.json");
+  cmd->add_flag("--cohort", args->cohort,
+                "DIR is a cohort: one table from every DIR/<id>/report/report.json");
   cmd->add_flag("--quiet", args->quiet, "Only errors and the final summary");
   cmd->add_flag("--log-json", args->log_json, "One JSON object per line on stdout");
   cmd->callback([args, &run] { run = [args] { return RunReport(*args); }; });

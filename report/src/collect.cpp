@@ -15,10 +15,10 @@
 //   calibrate/calibration.json  the parameter table
 //   the marker file and the curve file named by fit.json's inputs
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <array>
 #include <map>
 #include <optional>
 #include <set>
@@ -156,7 +156,8 @@ class Collector {
       d_.marker_time_offset_s = std::isfinite(OptionalNumber(*clock, "marker_time_offset_s"))
                                     ? OptionalNumber(*clock, "marker_time_offset_s")
                                     : 0.0;
-      if (clock->Has("reference_phase")) d_.reference_phase = static_cast<int>(clock->Child("reference_phase").Integer(0, 99));
+      if (clock->Has("reference_phase"))
+        d_.reference_phase = static_cast<int>(clock->Child("reference_phase").Integer(0, 99));
       const char* key = clock->Has("phase_times_simulation_s") ? "phase_times_simulation_s" : "phase_times_s";
       if (auto t = clock->Optional(key))
         for (size_t k = 0; k < t->ArraySize(); ++k) d_.phase_times_s.push_back(t->At(k).Number());
@@ -197,11 +198,12 @@ class Collector {
       if (it.key() == "config" || it.key() == "inputs" || it.key() == "stages") continue;
       if (it.value().is_object()) {
         for (auto jt = it.value().begin(); jt != it.value().end(); ++jt)
-          d_.provenance.emplace_back(it.key() + "." + jt.key(),
-                                     jt.value().is_string() ? jt.value().get<std::string>() : jt.value().dump());
+          d_.provenance.emplace_back(it.key() + "." + jt.key(), jt.value().is_string()
+                                                                    ? jt.value().get<std::string>()
+                                                                    : jt.value().dump());
       } else {
-        d_.provenance.emplace_back(it.key(),
-                                   it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
+        d_.provenance.emplace_back(
+            it.key(), it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
       }
     }
     if (auto inputs = root.Optional("inputs")) {
@@ -298,8 +300,10 @@ class Collector {
         if (!surface_name_.empty() && surface_is_diaphragm_) continue;
         surface_name_ = OptionalString(s, "name");
         surface_is_diaphragm_ = OptionalString(s, "region") == "diaphragm";
-        surface_alignment_ = s.Has("alignment") ? Matrix4FromJson(s.Child("alignment")) : Eigen::Matrix4d::Identity();
-        registered_surface_ = s.Has("measured_to_model") ? StatsFromJson(s.Child("measured_to_model")) : ErrorStats{};
+        surface_alignment_ =
+            s.Has("alignment") ? Matrix4FromJson(s.Child("alignment")) : Eigen::Matrix4d::Identity();
+        registered_surface_ =
+            s.Has("measured_to_model") ? StatsFromJson(s.Child("measured_to_model")) : ErrorStats{};
         registered_hausdorff_m_ = OptionalNumber(s, "hausdorff_m");
       }
     }
@@ -387,7 +391,8 @@ class Collector {
     for (size_t m = 0; m < s.labels.size(); ++m) {
       for (int a = 0; a < 3; ++a) {
         column[static_cast<size_t>(a)].resize(st.size());
-        for (int i = 0; i < sim.rows(); ++i) column[static_cast<size_t>(a)][static_cast<size_t>(i)] = sim.values(i, cols[m][a]);
+        for (int i = 0; i < sim.rows(); ++i)
+          column[static_cast<size_t>(a)][static_cast<size_t>(i)] = sim.values(i, cols[m][a]);
       }
       Eigen::Index row = 0;
       for (int f = 0; f < measured.frames(); ++f) {
@@ -406,12 +411,14 @@ class Collector {
   void ReadSurfaces() {
     const int ref_phase = d_.reference_phase;
     // Generic and registered: at the registered (reference) phase.
-    const double ref_time =
-        static_cast<size_t>(ref_phase) < d_.phase_times_s.size() ? d_.phase_times_s[static_cast<size_t>(ref_phase)] : 0.0;
+    const double ref_time = static_cast<size_t>(ref_phase) < d_.phase_times_s.size()
+                                ? d_.phase_times_s[static_cast<size_t>(ref_phase)]
+                                : 0.0;
     if (!surface_name_.empty() && generic_surfaces_.count(surface_name_))
       d_.surfaces.push_back({ref_phase, ref_time, "generic", generic_surfaces_[surface_name_], kNaN});
     if (registered_surface_.available())
-      d_.surfaces.push_back({ref_phase, ref_time, "registered", registered_surface_, registered_hausdorff_m_});
+      d_.surfaces.push_back(
+          {ref_phase, ref_time, "registered", registered_surface_, registered_hausdorff_m_});
     // Calibrated: every phase with both a measured and a simulated dome.
     int missing = 0;
     for (int phase = 0; phase < 100; ++phase) {
@@ -424,8 +431,9 @@ class Collector {
       }
       PhaseSurface ps;
       ps.phase = phase;
-      ps.time_s = static_cast<size_t>(phase) < d_.phase_times_s.size() ? d_.phase_times_s[static_cast<size_t>(phase)]
-                                                                       : kNaN;
+      ps.time_s = static_cast<size_t>(phase) < d_.phase_times_s.size()
+                      ? d_.phase_times_s[static_cast<size_t>(phase)]
+                      : kNaN;
       ps.measured = data_io::ReadMesh(measured_path).InMetres();
       ps.simulated = data_io::ReadMesh(sim_path).InMetres();
       // The MRI frame -> the subject frame: the registration's alignment of the dome.
@@ -439,8 +447,9 @@ class Collector {
       d_.phase_surfaces.push_back(std::move(ps));
     }
     if (d_.phase_surfaces.empty())
-      Warn(Path("simulate") + ": no phase_NN_diaphragm.ply with a matching import/diaphragm_phaseNN.ply "
-                              "(no calibrated surface distances)");
+      Warn(Path("simulate") +
+           ": no phase_NN_diaphragm.ply with a matching import/diaphragm_phaseNN.ply "
+           "(no calibrated surface distances)");
     else if (missing > 0)
       Warn(Path("simulate") + ": " + std::to_string(missing) + " MRI phase(s) without a simulated diaphragm");
   }
@@ -461,14 +470,16 @@ class Collector {
       if (!mesh.Has("file")) return;
       const std::string file = (fs::path(path).parent_path() / mesh.Child("file").String()).string();
       const std::string units = OptionalString(mesh, "units");
-      d_.registered_diaphragm =
-          data_io::ReadMesh(file, units == "mm" ? data_io::LengthUnit::kMillimetre : data_io::LengthUnit::kMetre)
-              .InMetres();
+      d_.registered_diaphragm = data_io::ReadMesh(file, units == "mm" ? data_io::LengthUnit::kMillimetre
+                                                                      : data_io::LengthUnit::kMetre)
+                                    .InMetres();
       for (const auto& ps : d_.phase_surfaces)
         if (ps.phase == d_.reference_phase)
-          d_.registered_diaphragm_distance_m = PointToSurfaceDistances(d_.registered_diaphragm.V, ps.measured);
+          d_.registered_diaphragm_distance_m =
+              PointToSurfaceDistances(d_.registered_diaphragm.V, ps.measured);
       if (d_.registered_diaphragm_distance_m.empty())
-        d_.registered_diaphragm_distance_m.assign(static_cast<size_t>(d_.registered_diaphragm.V.rows()), kNaN);
+        d_.registered_diaphragm_distance_m.assign(static_cast<size_t>(d_.registered_diaphragm.V.rows()),
+                                                  kNaN);
       return;
     }
   }
@@ -495,7 +506,8 @@ class Collector {
         Warn(Path("fit.json") + ": /inputs/curves/0: '" + path + "' not found (no measured loop)");
       } else {
         const data_io::Curve c = data_io::ReadCurveCsv(path);
-        const int t = PickColumn(c, "s", "time"), v = PickColumn(c, "m3", "lung"), p = PickColumn(c, "Pa", "");
+        const int t = PickColumn(c, "s", "time"), v = PickColumn(c, "m3", "lung"),
+                  p = PickColumn(c, "Pa", "");
         if (v < 0 || p < 0) {
           Warn(path + ": no volume (m3) and pressure (Pa) columns (no measured loop)");
         } else {
@@ -546,7 +558,8 @@ class Collector {
     L.tidal_volume_measured_m3 = tidal(L.measured_volume_m3);
     if (!L.measured_time_s.empty() && !L.simulated_time_s.empty()) {
       std::vector<double> at;
-      for (double t : L.measured_time_s) at.push_back(Interpolate(L.simulated_time_s, L.simulated_volume_m3, t));
+      for (double t : L.measured_time_s)
+        at.push_back(Interpolate(L.simulated_time_s, L.simulated_volume_m3, t));
       L.r_squared = RSquared(L.measured_volume_m3, at);
     }
   }

@@ -42,7 +42,8 @@ std::string StatesTable(const std::string& id, const std::string& first_column,
                         const std::vector<std::pair<std::string, const StateErrors*>>& rows) {
   std::ostringstream h;
   h << "<table id=\"" << id << "\"><tr><th rowspan=\"2\">" << first_column << "</th>"
-    << "<th colspan=\"4\">generic (mm)</th><th colspan=\"4\">registered (mm)</th><th colspan=\"4\">calibrated "
+    << "<th colspan=\"4\">generic (mm)</th><th colspan=\"4\">registered (mm)</th><th "
+       "colspan=\"4\">calibrated "
        "(mm)</th></tr><tr>";
   for (int k = 0; k < 3; ++k) h << "<th>mean</th><th>RMS</th><th>max</th><th>p95</th>";
   h << "</tr>\n";
@@ -82,7 +83,8 @@ std::string MarkerErrorFigure(const ReportData& d) {
   }
   if (s.time_s.empty()) plot.SetXRange(0, 1);
   std::ostringstream h;
-  h << "<figure>" << plot.Render() << "<figcaption>Distance between each measured marker and its point on the "
+  h << "<figure>" << plot.Render()
+    << "<figcaption>Distance between each measured marker and its point on the "
     << "calibrated model over the breath, one line per marker (" << s.labels.size()
     << " markers); shaded: the MRI phases.</figcaption></figure>\n";
   return h.str();
@@ -101,7 +103,8 @@ std::string SurfaceFigure(const ReportData& d) {
       if (std::isfinite(v)) hi = std::max(hi, 1e3 * v);
   if (hi <= lo) hi = lo + 1;
   std::ostringstream h;
-  h << "<figure><svg id=\"fig-surface-distance\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" width=\""
+  h << "<figure><svg id=\"fig-surface-distance\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" "
+       "width=\""
     << width << "\" height=\"" << height << "\" viewBox=\"0 0 " << width << " " << height
     << "\" font-family=\"sans-serif\" font-size=\"12\"><rect width=\"" << width << "\" height=\"" << height
     << "\" fill=\"#ffffff\"/>\n";
@@ -114,8 +117,10 @@ std::string SurfaceFigure(const ReportData& d) {
     const double ox = 10 + k * (panel + gap), oy = 30;
     auto X = [&](double x) { return ox + 5 + (x - mn.x()) / span * (panel - 10); };
     auto Y = [&](double y) { return oy + panel - 5 - (y - mn.y()) / span * (panel - 10); };
-    h << "<g class=\"phase-map\" data-phase=\"" << ps.phase << "\"><text x=\"" << ox + panel / 2 << "\" y=\"18\" "
-      << "text-anchor=\"middle\">phase " << ps.phase << " (t = " << FormatNumber(ps.time_s, 3) << " s)</text>\n";
+    h << "<g class=\"phase-map\" data-phase=\"" << ps.phase << "\"><text x=\"" << ox + panel / 2
+      << "\" y=\"18\" "
+      << "text-anchor=\"middle\">phase " << ps.phase << " (t = " << FormatNumber(ps.time_s, 3)
+      << " s)</text>\n";
     // Painter's order: lowest triangles first, so the view from above is right.
     std::vector<Eigen::Index> order(static_cast<size_t>(ps.measured.F.rows()));
     std::iota(order.begin(), order.end(), 0);
@@ -140,10 +145,11 @@ std::string SurfaceFigure(const ReportData& d) {
     h << "</g>\n";
   }
   h << ColourBarSvg(lo, hi, "distance (mm)", width - bar + 10, 40, 18, panel - 30);
-  if (n == 0)
-    h << "<text x=\"20\" y=\"60\">no simulated diaphragm with a measured dome in this run</text>";
-  h << "</svg><figcaption>The measured diaphragm dome of each MRI phase, seen from above (x right, y anterior, "
-       "subject frame), coloured by its distance to the calibrated model's diaphragm at that phase.</figcaption>"
+  if (n == 0) h << "<text x=\"20\" y=\"60\">no simulated diaphragm with a measured dome in this run</text>";
+  h << "</svg><figcaption>The measured diaphragm dome of each MRI phase, seen from above (x right, y "
+       "anterior, "
+       "subject frame), coloured by its distance to the calibrated model's diaphragm at that "
+       "phase.</figcaption>"
        "</figure>\n";
   return h.str();
 }
@@ -172,8 +178,9 @@ std::string ParameterFigure(const ReportData& d) {
   bool any_truth = false;
   for (const auto& p : d.parameters) any_truth = any_truth || std::isfinite(p.truth);
   const int height = std::max(160, 60 + 40 * static_cast<int>(d.parameters.size()));
-  SvgPlot plot("fig-parameters", any_truth ? "value / truth (value / estimate where no truth)" : "value / estimate",
-               "", 720, height);
+  SvgPlot plot("fig-parameters",
+               any_truth ? "value / truth (value / estimate where no truth)" : "value / estimate", "", 720,
+               height);
   std::vector<std::string> names;
   std::vector<double> x, y, tx, ty;
   for (size_t i = 0; i < d.parameters.size(); ++i) {
@@ -184,7 +191,8 @@ std::string ParameterFigure(const ReportData& d) {
     if (ref == 0 || !std::isfinite(ref)) continue;
     x.push_back(p.value / ref);
     y.push_back(yi);
-    if (std::isfinite(p.ci95_lo)) plot.AddHorizontalErrorBar(yi, p.ci95_lo / ref, p.ci95_hi / ref, kColours[0]);
+    if (std::isfinite(p.ci95_lo))
+      plot.AddHorizontalErrorBar(yi, p.ci95_lo / ref, p.ci95_hi / ref, kColours[0]);
     if (std::isfinite(p.truth)) tx.push_back(p.truth / ref), ty.push_back(yi);
   }
   plot.SetYCategories(names);
@@ -193,7 +201,8 @@ std::string ParameterFigure(const ReportData& d) {
   if (!tx.empty()) plot.AddScatter(tx, ty, "truth", kColours[1], 6, true);
   std::ostringstream h;
   h << "<figure>" << plot.Render()
-    << "<figcaption>Each parameter's estimate with its 95% interval, relative to the truth where the run has one "
+    << "<figcaption>Each parameter's estimate with its 95% interval, relative to the truth where the run has "
+       "one "
        "(a demo), else to the estimate.</figcaption></figure>\n";
   return h.str();
 }
@@ -209,16 +218,20 @@ std::string ReportHtml(const ReportData& d) {
   h << "<h1>" << EscapeXml(d.title) << "</h1>\n";
   h << "<table id=\"table-summary\"><tr><th>subject</th><td>" << EscapeXml(d.subject_id) << "</td></tr>"
     << "<tr><th>run status</th><td class=\"" << (d.status == "completed" ? "good" : "bad") << "\">"
-    << EscapeXml(d.status) << "</td></tr><tr><th>run directory</th><td>" << EscapeXml(d.run_dir) << "</td></tr>"
+    << EscapeXml(d.status) << "</td></tr><tr><th>run directory</th><td>" << EscapeXml(d.run_dir)
+    << "</td></tr>"
     << "<tr><th>clock</th><td>" << EscapeXml(d.clock_method.empty() ? "(not stated)" : d.clock_method)
     << "; marker time = simulation time + " << FormatNumber(d.marker_time_offset_s) << " s</td></tr>"
     << "<tr><th>warnings</th><td>" << d.warnings.size() << "</td></tr></table>\n";
 
   // ---- geometric errors
-  h << "<h2 id=\"errors\">Geometric errors</h2>\n<p class=\"note\">Distances between measured markers and their "
+  h << "<h2 id=\"errors\">Geometric errors</h2>\n<p class=\"note\">Distances between measured markers and "
+       "their "
        "points on the model: <b>generic</b> = the generic model under the registration's similarity, "
-       "<b>registered</b> = after the registration, both at the registered (reference) frame; <b>calibrated</b> = "
-       "the fitted scene simulated over the breath, every marker frame pooled. p95 = 95th percentile (nearest "
+       "<b>registered</b> = after the registration, both at the registered (reference) frame; "
+       "<b>calibrated</b> = "
+       "the fitted scene simulated over the breath, every marker frame pooled. p95 = 95th percentile "
+       "(nearest "
        "rank). A dash: not available in this run.</p>\n";
   h << StatesTable("table-markers", "markers", {{"all markers", &d.markers}});
   {
@@ -229,15 +242,18 @@ std::string ReportHtml(const ReportData& d) {
   {
     std::vector<std::pair<std::string, const StateErrors*>> rows;
     std::vector<std::string> names;
-    for (const auto& m : d.per_marker) names.push_back(m.label + (m.region.empty() ? "" : " (" + m.region + ")"));
+    for (const auto& m : d.per_marker)
+      names.push_back(m.label + (m.region.empty() ? "" : " (" + m.region + ")"));
     for (size_t i = 0; i < d.per_marker.size(); ++i) rows.emplace_back(names[i], &d.per_marker[i].errors);
     h << "<h3>Per marker</h3>\n" << StatesTable("table-per-marker", "marker (region)", rows);
   }
   h << "<h3>Marker error over time</h3>\n" << MarkerErrorFigure(d);
 
   // ---- surfaces
-  h << "<h2 id=\"surfaces\">Diaphragm surface distance per phase</h2>\n<p class=\"note\">Distance from each vertex "
-       "of the measured (MRI) dome to the model's diaphragm surface; Hausdorff = the larger of both directions' "
+  h << "<h2 id=\"surfaces\">Diaphragm surface distance per phase</h2>\n<p class=\"note\">Distance from each "
+       "vertex "
+       "of the measured (MRI) dome to the model's diaphragm surface; Hausdorff = the larger of both "
+       "directions' "
        "maxima (the model side by its vertices).</p>\n";
   h << "<table id=\"table-surfaces\"><tr><th>phase</th><th>time (s)</th><th>model</th><th>mean (mm)</th>"
        "<th>RMS (mm)</th><th>max (mm)</th><th>p95 (mm)</th><th>Hausdorff (mm)</th></tr>\n";
@@ -251,7 +267,8 @@ std::string ReportHtml(const ReportData& d) {
   const LoopData& L = d.loop;
   h << "<h2 id=\"loop\">Volume/pressure loop</h2>\n";
   h << "<table id=\"table-loop\"><tr><th>quantity</th><th>measured</th><th>simulated</th></tr>"
-    << "<tr><td>hysteresis area (J = Pa m\u00b3)</td>" << Td(FormatNumber(L.hysteresis_area_measured_J), "num")
+    << "<tr><td>hysteresis area (J = Pa m\u00b3)</td>"
+    << Td(FormatNumber(L.hysteresis_area_measured_J), "num")
     << Td(FormatNumber(L.hysteresis_area_simulated_J), "num") << "</tr>"
     << "<tr><td>compliance dV/dP at mid-volume (mL/Pa)</td>"
     << Td(FormatNumber(1e6 * L.compliance_measured_m3_per_Pa), "num")
@@ -276,7 +293,8 @@ std::string ReportHtml(const ReportData& d) {
       << Td("[" + FormatNumber(p.lower) + ", " + FormatNumber(p.upper) + "]", "num")
       << Td(p.identifiable ? "yes" : "no", p.identifiable ? "good" : "bad")
       << Td(p.at_bound ? "yes" : "no", p.at_bound ? "bad" : nullptr) << Td(FormatNumber(p.truth, 5), "num")
-      << Td(std::isfinite(rel) ? FormatNumber(100 * rel, 3) + " %" : std::string("\u2013"), "num") << "</tr>\n";
+      << Td(std::isfinite(rel) ? FormatNumber(100 * rel, 3) + " %" : std::string("\u2013"), "num")
+      << "</tr>\n";
   }
   h << "</table>\n" << ParameterFigure(d);
 

@@ -19,7 +19,8 @@ bool ReportOptions::IsValid(std::string* error) const {
 std::string ReportSummary::BriefReport() const {
   std::ostringstream s;
   s << (ok ? "report written: " + html_path : std::string("report not written"));
-  if (!warnings.empty()) s << " (" << warnings.size() << " warning" << (warnings.size() == 1 ? "" : "s") << ")";
+  if (!warnings.empty())
+    s << " (" << warnings.size() << " warning" << (warnings.size() == 1 ? "" : "s") << ")";
   return s.str();
 }
 

@@ -4,12 +4,11 @@
 // (WriteReport); and the pure metric functions they use (errors, point to
 // surface distances, the volume/pressure loop). Private to the report module;
 // the tests include it directly.
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "respira/data_io/mesh.h"
 #include "respira/report/report.h"
@@ -104,15 +103,15 @@ struct PhaseSurface {
   double time_s = kNaN;
   data_io::Mesh measured;
   data_io::Mesh simulated;
-  std::vector<double> distance_m;           // per measured vertex
-  std::vector<double> simulated_distance_m; // per simulated vertex, to the measured surface
+  std::vector<double> distance_m;            // per measured vertex
+  std::vector<double> simulated_distance_m;  // per simulated vertex, to the measured surface
 };
 
 // Marker error over time (calibrated model against the marker file).
 struct MarkerSeries {
-  std::vector<double> time_s;    // marker file clock
+  std::vector<double> time_s;  // marker file clock
   std::vector<std::string> labels;
-  Eigen::MatrixXd error_m;       // #times by #labels, NaN where not measured or not simulated
+  Eigen::MatrixXd error_m;  // #times by #labels, NaN where not measured or not simulated
   std::vector<double> registered_rms_time_s, registered_rms_m;  // tracking.csv, when tracked
 };
 

@@ -20,7 +20,8 @@ std::string ColourMap(double u) {
   const int i = std::min(3, static_cast<int>(u));
   const double w = u - i;
   char buf[8];
-  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", static_cast<int>(std::lround((1 - w) * stops[i][0] + w * stops[i + 1][0])),
+  std::snprintf(buf, sizeof buf, "#%02x%02x%02x",
+                static_cast<int>(std::lround((1 - w) * stops[i][0] + w * stops[i + 1][0])),
                 static_cast<int>(std::lround((1 - w) * stops[i][1] + w * stops[i + 1][1])),
                 static_cast<int>(std::lround((1 - w) * stops[i][2] + w * stops[i + 1][2])));
   return buf;
@@ -38,12 +39,23 @@ std::string EscapeXml(const std::string& s) {
   out.reserve(s.size());
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -66,7 +78,11 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
 }
 
 SvgPlot::SvgPlot(std::string id, std::string x_label, std::string y_label, int width, int height)
-    : id_(std::move(id)), x_label_(std::move(x_label)), y_label_(std::move(y_label)), width_(width), height_(height) {}
+    : id_(std::move(id)),
+      x_label_(std::move(x_label)),
+      y_label_(std::move(y_label)),
+      width_(width),
+      height_(height) {}
 
 void SvgPlot::AddLine(const std::vector<double>& x, const std::vector<double>& y, const std::string& label,
                       const std::string& colour, bool dashed) {
@@ -86,7 +102,9 @@ void SvgPlot::AddBand(double x0, double x1, const std::string& label, const std:
   bands_.push_back({x0, x1, label, colour});
 }
 
-void SvgPlot::AddVerticalLine(double x, const std::string& colour, bool /*dashed*/) { vlines_.emplace_back(x, colour); }
+void SvgPlot::AddVerticalLine(double x, const std::string& colour, bool /*dashed*/) {
+  vlines_.emplace_back(x, colour);
+}
 
 std::string SvgPlot::Render() const {
   // Data ranges.
@@ -123,8 +141,8 @@ std::string SvgPlot::Render() const {
   };
 
   std::ostringstream o;
-  o << "<svg id=\"" << EscapeXml(id_) << "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width_
-    << "\" height=\"" << height_ << "\" viewBox=\"0 0 " << width_ << " " << height_
+  o << "<svg id=\"" << EscapeXml(id_) << "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" width=\""
+    << width_ << "\" height=\"" << height_ << "\" viewBox=\"0 0 " << width_ << " " << height_
     << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   o << "<rect x=\"0\" y=\"0\" width=\"" << width_ << "\" height=\"" << height_ << "\" fill=\"#ffffff\"/>\n";
   o << "<defs><clipPath id=\"" << EscapeXml(id_) << "-clip\"><rect x=\"" << num(left) << "\" y=\"" << num(top)
@@ -132,10 +150,11 @@ std::string SvgPlot::Render() const {
   // Shaded phases.
   for (const auto& b : bands_) {
     const double a = std::clamp(X(b.x0), left, left + w), c = std::clamp(X(b.x1), left, left + w);
-    o << "<g class=\"band\"><rect x=\"" << num(a) << "\" y=\"" << num(top) << "\" width=\"" << num(std::max(0.0, c - a))
-      << "\" height=\"" << num(h) << "\" fill=\"" << b.colour << "\" fill-opacity=\"0.15\"/>"
-      << "<text x=\"" << num(0.5 * (a + c)) << "\" y=\"" << num(top + 12) << "\" text-anchor=\"middle\" fill=\"#444\">"
-      << EscapeXml(b.label) << "</text></g>\n";
+    o << "<g class=\"band\"><rect x=\"" << num(a) << "\" y=\"" << num(top) << "\" width=\""
+      << num(std::max(0.0, c - a)) << "\" height=\"" << num(h) << "\" fill=\"" << b.colour
+      << "\" fill-opacity=\"0.15\"/>"
+      << "<text x=\"" << num(0.5 * (a + c)) << "\" y=\"" << num(top + 12)
+      << "\" text-anchor=\"middle\" fill=\"#444\">" << EscapeXml(b.label) << "</text></g>\n";
   }
   // Axes, grid and ticks.
   o << "<g class=\"axes\" stroke=\"#000\" stroke-width=\"1\">"
@@ -143,17 +162,19 @@ std::string SvgPlot::Render() const {
     << num(top + h) << "\"/><line x1=\"" << num(left) << "\" y1=\"" << num(top) << "\" x2=\"" << num(left)
     << "\" y2=\"" << num(top + h) << "\"/></g>\n";
   for (double t : NiceTicks(x0, x1)) {
-    o << "<line x1=\"" << num(X(t)) << "\" y1=\"" << num(top) << "\" x2=\"" << num(X(t)) << "\" y2=\"" << num(top + h)
-      << "\" stroke=\"#e4e4e4\"/><line x1=\"" << num(X(t)) << "\" y1=\"" << num(top + h) << "\" x2=\"" << num(X(t))
-      << "\" y2=\"" << num(top + h + 5) << "\" stroke=\"#000\"/><text x=\"" << num(X(t)) << "\" y=\""
-      << num(top + h + 18) << "\" text-anchor=\"middle\">" << FormatNumber(t) << "</text>\n";
+    o << "<line x1=\"" << num(X(t)) << "\" y1=\"" << num(top) << "\" x2=\"" << num(X(t)) << "\" y2=\""
+      << num(top + h) << "\" stroke=\"#e4e4e4\"/><line x1=\"" << num(X(t)) << "\" y1=\"" << num(top + h)
+      << "\" x2=\"" << num(X(t)) << "\" y2=\"" << num(top + h + 5) << "\" stroke=\"#000\"/><text x=\""
+      << num(X(t)) << "\" y=\"" << num(top + h + 18) << "\" text-anchor=\"middle\">" << FormatNumber(t)
+      << "</text>\n";
   }
   if (y_categories_.empty()) {
     for (double t : NiceTicks(y0, y1)) {
       o << "<line x1=\"" << num(left) << "\" y1=\"" << num(Y(t)) << "\" x2=\"" << num(left + w) << "\" y2=\""
         << num(Y(t)) << "\" stroke=\"#e4e4e4\"/><line x1=\"" << num(left - 5) << "\" y1=\"" << num(Y(t))
-        << "\" x2=\"" << num(left) << "\" y2=\"" << num(Y(t)) << "\" stroke=\"#000\"/><text x=\"" << num(left - 8)
-        << "\" y=\"" << num(Y(t) + 4) << "\" text-anchor=\"end\">" << FormatNumber(t) << "</text>\n";
+        << "\" x2=\"" << num(left) << "\" y2=\"" << num(Y(t)) << "\" stroke=\"#000\"/><text x=\""
+        << num(left - 8) << "\" y=\"" << num(Y(t) + 4) << "\" text-anchor=\"end\">" << FormatNumber(t)
+        << "</text>\n";
     }
   } else {
     for (size_t i = 0; i < y_categories_.size(); ++i)
@@ -172,11 +193,11 @@ std::string SvgPlot::Render() const {
       << "\" stroke-dasharray=\"4 3\"/>\n";
   for (const auto& b : bars_)
     if (std::isfinite(b.lo) && std::isfinite(b.hi))
-      o << "<g class=\"errorbar\" stroke=\"" << b.colour << "\" stroke-width=\"2\"><line x1=\"" << num(X(b.lo))
-        << "\" y1=\"" << num(Y(b.y)) << "\" x2=\"" << num(X(b.hi)) << "\" y2=\"" << num(Y(b.y)) << "\"/><line x1=\""
-        << num(X(b.lo)) << "\" y1=\"" << num(Y(b.y) - 6) << "\" x2=\"" << num(X(b.lo)) << "\" y2=\""
-        << num(Y(b.y) + 6) << "\"/><line x1=\"" << num(X(b.hi)) << "\" y1=\"" << num(Y(b.y) - 6) << "\" x2=\""
-        << num(X(b.hi)) << "\" y2=\"" << num(Y(b.y) + 6) << "\"/></g>\n";
+      o << "<g class=\"errorbar\" stroke=\"" << b.colour << "\" stroke-width=\"2\"><line x1=\""
+        << num(X(b.lo)) << "\" y1=\"" << num(Y(b.y)) << "\" x2=\"" << num(X(b.hi)) << "\" y2=\""
+        << num(Y(b.y)) << "\"/><line x1=\"" << num(X(b.lo)) << "\" y1=\"" << num(Y(b.y) - 6) << "\" x2=\""
+        << num(X(b.lo)) << "\" y2=\"" << num(Y(b.y) + 6) << "\"/><line x1=\"" << num(X(b.hi)) << "\" y1=\""
+        << num(Y(b.y) - 6) << "\" x2=\"" << num(X(b.hi)) << "\" y2=\"" << num(Y(b.y) + 6) << "\"/></g>\n";
   for (const auto& s : series_) {
     const size_t n = std::min(s.x.size(), s.y.size());
     if (s.line) {
@@ -210,17 +231,19 @@ std::string SvgPlot::Render() const {
     if (!s.label.empty()) named.push_back(&s);
   if (!named.empty() && named.size() <= 12) {
     const double lx = left + w - 150, ly = top + 8;
-    o << "<g class=\"legend\"><rect x=\"" << num(lx - 6) << "\" y=\"" << num(ly - 4) << "\" width=\"152\" height=\""
-      << num(16.0 * named.size() + 6) << "\" fill=\"#ffffff\" fill-opacity=\"0.85\" stroke=\"#ccc\"/>";
+    o << "<g class=\"legend\"><rect x=\"" << num(lx - 6) << "\" y=\"" << num(ly - 4)
+      << "\" width=\"152\" height=\"" << num(16.0 * named.size() + 6)
+      << "\" fill=\"#ffffff\" fill-opacity=\"0.85\" stroke=\"#ccc\"/>";
     for (size_t i = 0; i < named.size(); ++i) {
       const double yy = ly + 16.0 * i + 8;
       if (named[i]->line)
-        o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(yy) << "\" x2=\"" << num(lx + 18) << "\" y2=\"" << num(yy)
-          << "\" stroke=\"" << named[i]->colour << "\" stroke-width=\"2\""
+        o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(yy) << "\" x2=\"" << num(lx + 18) << "\" y2=\""
+          << num(yy) << "\" stroke=\"" << named[i]->colour << "\" stroke-width=\"2\""
           << (named[i]->dashed ? " stroke-dasharray=\"6 4\"" : "") << "/>";
       else
         o << "<circle cx=\"" << num(lx + 9) << "\" cy=\"" << num(yy) << "\" r=\"4\" fill=\""
-          << (named[i]->hollow ? "#ffffff" : named[i]->colour) << "\" stroke=\"" << named[i]->colour << "\"/>";
+          << (named[i]->hollow ? "#ffffff" : named[i]->colour) << "\" stroke=\"" << named[i]->colour
+          << "\"/>";
       o << "<text x=\"" << num(lx + 24) << "\" y=\"" << num(yy + 4) << "\">" << EscapeXml(named[i]->label)
         << "</text>";
     }
@@ -238,12 +261,14 @@ std::string ColourBarSvg(double lo, double hi, const std::string& label, double 
   for (int i = 0; i < steps; ++i) {
     const double u = (i + 0.5) / steps;
     char buf[160];
-    std::snprintf(buf, sizeof buf, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.2f\" fill=\"%s\"/>", x,
-                  y + height * (1.0 - (i + 1.0) / steps), width, height / steps + 0.5, ColourMap(u).c_str());
+    std::snprintf(buf, sizeof buf, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.2f\" fill=\"%s\"/>",
+                  x, y + height * (1.0 - (i + 1.0) / steps), width, height / steps + 0.5,
+                  ColourMap(u).c_str());
     o << buf;
   }
   char buf[200];
-  std::snprintf(buf, sizeof buf, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"#000\"/>",
+  std::snprintf(buf, sizeof buf,
+                "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"#000\"/>",
                 x, y, width, height);
   o << buf;
   if (std::isfinite(lo) && std::isfinite(hi) && hi > lo) {

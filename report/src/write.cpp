@@ -1,9 +1,8 @@
 // WriteReport: ReportData -> report.html, report.json, CSV tables, VTK files.
 #include <cmath>
 #include <cstdio>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "report_data.h"
 #include "respira/data_io/atomic_file.h"
@@ -18,7 +17,10 @@ using Json = nlohmann::json;
 Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 Json StatsJson(const ErrorStats& s) {
-  return {{"count", s.count}, {"mean_m", Num(s.mean_m)}, {"rms_m", Num(s.rms_m)}, {"max_m", Num(s.max_m)},
+  return {{"count", s.count},
+          {"mean_m", Num(s.mean_m)},
+          {"rms_m", Num(s.rms_m)},
+          {"max_m", Num(s.max_m)},
           {"p95_m", Num(s.p95_m)}};
 }
 
@@ -55,7 +57,8 @@ Json ReportJson(const ReportData& d) {
   j["parameters"] = params;
   Json markers = StatesJson(d.markers);
   markers["note"] =
-      "generic, registered: the registration's reference frame; calibrated: every marker frame of the cycle pooled";
+      "generic, registered: the registration's reference frame; calibrated: every marker frame of the cycle "
+      "pooled";
   Json each = Json::array();
   for (const auto& m : d.per_marker) {
     Json e = StatesJson(m.errors);
@@ -178,19 +181,19 @@ void WriteCsvTables(const std::string& dir, const ReportData& d) {
     std::ostringstream o;
     o << "name,value,standard_error,ci95_lo,ci95_hi,lower,upper,identifiable,at_bound,truth\n";
     for (const auto& p : d.parameters)
-      o << CsvText(p.name) << "," << Cell(p.value) << "," << Cell(p.standard_error) << "," << Cell(p.ci95_lo) << ","
-        << Cell(p.ci95_hi) << "," << Cell(p.lower) << "," << Cell(p.upper) << "," << (p.identifiable ? 1 : 0) << ","
-        << (p.at_bound ? 1 : 0) << "," << Cell(p.truth) << "\n";
+      o << CsvText(p.name) << "," << Cell(p.value) << "," << Cell(p.standard_error) << "," << Cell(p.ci95_lo)
+        << "," << Cell(p.ci95_hi) << "," << Cell(p.lower) << "," << Cell(p.upper) << ","
+        << (p.identifiable ? 1 : 0) << "," << (p.at_bound ? 1 : 0) << "," << Cell(p.truth) << "\n";
     data_io::WriteFileAtomically(dir + "/parameters.csv", o.str());
   }
   {
     const LoopData& L = d.loop;
     std::ostringstream o;
     o << "quantity,measured,simulated,unit\n"
-      << "hysteresis_area," << Cell(L.hysteresis_area_measured_J) << "," << Cell(L.hysteresis_area_simulated_J)
-      << ",J\n"
-      << "compliance_at_mid_volume," << Cell(L.compliance_measured_m3_per_Pa) << "," << Cell(L.compliance_m3_per_Pa)
-      << ",m3_per_Pa\n"
+      << "hysteresis_area," << Cell(L.hysteresis_area_measured_J) << ","
+      << Cell(L.hysteresis_area_simulated_J) << ",J\n"
+      << "compliance_at_mid_volume," << Cell(L.compliance_measured_m3_per_Pa) << ","
+      << Cell(L.compliance_m3_per_Pa) << ",m3_per_Pa\n"
       << "tidal_volume," << Cell(L.tidal_volume_measured_m3) << "," << Cell(L.tidal_volume_m3) << ",m3\n"
       << "r_squared_volume,," << Cell(L.r_squared) << ",1\n";
     data_io::WriteFileAtomically(dir + "/loop.csv", o.str());
@@ -211,7 +214,8 @@ void WriteVtk(const std::string& dir, const ReportData& d) {
   };
   if (d.registered_diaphragm.V.rows() > 0)
     data_io::WritePolyDataFrame(dir + "/registered_diaphragm_error.vtp", d.registered_diaphragm.V,
-                                d.registered_diaphragm.F, {{"distance_m", column(d.registered_diaphragm_distance_m)}});
+                                d.registered_diaphragm.F,
+                                {{"distance_m", column(d.registered_diaphragm_distance_m)}});
   std::vector<const MarkerRow*> placed;
   for (const auto& m : d.per_marker)
     if (m.measured_m.allFinite() && m.model_m.allFinite()) placed.push_back(&m);
@@ -224,13 +228,15 @@ void WriteVtk(const std::string& dir, const ReportData& d) {
       residual.row(r) = (placed[i]->measured_m - placed[i]->model_m).transpose();
       distance(r, 0) = residual.row(r).norm();
     }
-    data_io::WritePolyDataFrame(dir + "/registered_markers.vtp", P, Eigen::Matrix<int, Eigen::Dynamic, 3>(0, 3),
+    data_io::WritePolyDataFrame(dir + "/registered_markers.vtp", P,
+                                Eigen::Matrix<int, Eigen::Dynamic, 3>(0, 3),
                                 {{"residual_m", residual}, {"distance_m", distance}});
   }
   for (const auto& ps : d.phase_surfaces) {
     char name[64];
     std::snprintf(name, sizeof name, "/diaphragm_measured_phase%02d.vtp", ps.phase);
-    data_io::WritePolyDataFrame(dir + name, ps.measured.V, ps.measured.F, {{"distance_m", column(ps.distance_m)}});
+    data_io::WritePolyDataFrame(dir + name, ps.measured.V, ps.measured.F,
+                                {{"distance_m", column(ps.distance_m)}});
     std::snprintf(name, sizeof name, "/diaphragm_simulated_phase%02d.vtp", ps.phase);
     data_io::WritePolyDataFrame(dir + name, ps.simulated.V, ps.simulated.F,
                                 {{"distance_m", column(ps.simulated_distance_m)}});

@@ -1,8 +1,8 @@
 // `respira report DIR`: exit codes and outputs of the command.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "apps/cli_test_util.h"
@@ -15,7 +15,8 @@ TEST(ReportCli, RebuildsTheReportOfARunDirectory) {
   respira::report::testing::WriteSyntheticRun(dir);
   std::string out;
   EXPECT_EQ(respira::testing::RunRespira("report '" + dir.string() + "'", &out), 0) << out;
-  EXPECT_NE(out.find("report written: " + (dir / "report" / "report.html").string()), std::string::npos) << out;
+  EXPECT_NE(out.find("report written: " + (dir / "report" / "report.html").string()), std::string::npos)
+      << out;
   EXPECT_NE(out.find("warning: calibrate: slow"), std::string::npos) << out;
   std::ifstream in(dir / "report" / "report.json");
   EXPECT_EQ(nlohmann::json::parse(in).at("subject_id"), "SYN01");

@@ -2,16 +2,16 @@
 // table is in the rendered DOM, the screenshot is not blank, and no console
 // error is logged. A page with a deliberate script error checks that the
 // console check can fail. Skipped only if Chromium is not installed.
+#include <gtest/gtest.h>
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "report/run_fixture.h"
 #include "respira/report/report.h"
@@ -54,7 +54,8 @@ class Chromium {
   Chromium(std::string binary, fs::path work) : binary_(std::move(binary)), work_(std::move(work)) {}
   std::string Flags() const {
     return " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run "
-           "--user-data-dir=" + (work_ / "profile").string() + " ";
+           "--user-data-dir=" +
+           (work_ / "profile").string() + " ";
   }
   ShellRun DumpDom(const fs::path& html) const {
     return Shell("timeout 120 " + binary_ + Flags() + "--dump-dom file://" + html.string() + " 2>/dev/null");
@@ -130,8 +131,9 @@ TEST(ReportHtml, RendersEveryFigureAndTableInHeadlessChromium) {
   const std::string params = Element(dom.out, "svg", "fig-parameters");
   EXPECT_EQ(Count(params, "class=\"errorbar\""), 1u) << "k_lungs has an interval, damping none";
   EXPECT_NE(params.find("truth"), std::string::npos);
-  for (const char* id : {"table-summary", "table-markers", "table-regions", "table-per-marker", "table-surfaces",
-                         "table-loop", "table-parameters", "table-stages", "table-provenance", "table-inputs"})
+  for (const char* id :
+       {"table-summary", "table-markers", "table-regions", "table-per-marker", "table-surfaces", "table-loop",
+        "table-parameters", "table-stages", "table-provenance", "table-inputs"})
     EXPECT_NE(dom.out.find(std::string("<table id=\"") + id + "\""), std::string::npos) << id;
   EXPECT_EQ(Count(Element(dom.out, "table", "table-per-marker"), "<tr>"), 2u + 3u);
   EXPECT_EQ(Count(Element(dom.out, "table", "table-stages"), "<tr>"), 1u + 5u);
@@ -163,7 +165,8 @@ TEST(ReportHtml, ConsoleCheckCatchesAScriptError) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path page = dir / "bad.html";
-  std::ofstream(page) << "<!DOCTYPE html><html><body><p>x</p><script>undefinedFunction();</script></body></html>";
+  std::ofstream(page)
+      << "<!DOCTYPE html><html><body><p>x</p><script>undefinedFunction();</script></body></html>";
   const std::string log = Chromium(chromium, dir).Screenshot(page, dir / "bad.png");
   EXPECT_FALSE(ConsoleErrors(log).empty()) << log;
 }

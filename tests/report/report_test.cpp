@@ -3,11 +3,11 @@
 // errors (run_fixture.h), and bad input.
 #include "respira/report/report.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "report/run_fixture.h"
@@ -168,7 +168,8 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
   // The registered subject's diaphragm against the reference dome.
   ASSERT_EQ(d.registered_diaphragm_distance_m.size(), 3u);
   for (int k = 0; k < 3; ++k)
-    EXPECT_NEAR(d.registered_diaphragm_distance_m[static_cast<size_t>(k)], (3 + k) * FixtureTruth::kHeightUnit, kTol);
+    EXPECT_NEAR(d.registered_diaphragm_distance_m[static_cast<size_t>(k)],
+                (3 + k) * FixtureTruth::kHeightUnit, kTol);
 
   // The loop.
   using T = FixtureTruth;
@@ -190,7 +191,9 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
   EXPECT_TRUE(std::isnan(d.parameters[1].standard_error));
 
   // Warnings of every stage, and the report's own.
-  auto has = [&](const std::string& w) { return std::find(d.warnings.begin(), d.warnings.end(), w) != d.warnings.end(); };
+  auto has = [&](const std::string& w) {
+    return std::find(d.warnings.begin(), d.warnings.end(), w) != d.warnings.end();
+  };
   EXPECT_TRUE(has("import: an import warning"));
   EXPECT_TRUE(has("calibrate: slow"));
   EXPECT_TRUE(has("register: a registration warning"));
@@ -215,21 +218,23 @@ TEST(BuildReport, WritesJsonCsvAndVtkWithTheSameNumbers) {
   EXPECT_DOUBLE_EQ(j.at("parameters")[0].at("truth").get<double>(), 100.0);
   EXPECT_DOUBLE_EQ(j.at("parameters")[0].at("ci95")[0].get<double>(), 100.1);
   EXPECT_TRUE(j.at("parameters")[1].at("ci95").is_null());
-  EXPECT_NEAR(j.at("errors").at("markers").at("calibrated").at("mean_m").get<double>(), 65.0 / 32 * 1e-3, kTol);
+  EXPECT_NEAR(j.at("errors").at("markers").at("calibrated").at("mean_m").get<double>(), 65.0 / 32 * 1e-3,
+              kTol);
   EXPECT_TRUE(j.at("errors").at("markers").at("generic").contains("p95_m"));
   EXPECT_EQ(j.at("errors").at("regions").size(), 2u);
   ASSERT_EQ(j.at("errors").at("surfaces").size(), 5u);
-  EXPECT_NEAR(j.at("errors").at("surfaces")[2].at("hausdorff_m").get<double>(), 9 * FixtureTruth::kHeightUnit, kTol);
+  EXPECT_NEAR(j.at("errors").at("surfaces")[2].at("hausdorff_m").get<double>(), 9 * FixtureTruth::kHeightUnit,
+              kTol);
   EXPECT_NEAR(j.at("loop").at("r_squared").get<double>(), 0.99, 1e-9);
-  for (const char* k : {"hysteresis_area_measured", "hysteresis_area_simulated", "compliance_m3_per_Pa",
-                        "tidal_volume_m3"})
+  for (const char* k :
+       {"hysteresis_area_measured", "hysteresis_area_simulated", "compliance_m3_per_Pa", "tidal_volume_m3"})
     EXPECT_TRUE(j.at("loop").at(k).is_number()) << k;
   EXPECT_EQ(j.at("stages").size(), 5u);
   EXPECT_FALSE(j.at("warnings").empty());
-  for (const char* f : {"marker_errors.csv", "region_errors.csv", "surface_distances.csv",
-                        "marker_error_over_time.csv", "parameters.csv", "loop.csv", "diaphragm_measured_phase00.vtp",
-                        "registered_diaphragm_error.vtp", "registered_markers.vtp",
-                        "diaphragm_simulated_phase02.vtp"})
+  for (const char* f :
+       {"marker_errors.csv", "region_errors.csv", "surface_distances.csv", "marker_error_over_time.csv",
+        "parameters.csv", "loop.csv", "diaphragm_measured_phase00.vtp", "registered_diaphragm_error.vtp",
+        "registered_markers.vtp", "diaphragm_simulated_phase02.vtp"})
     EXPECT_TRUE(fs::exists(dir / "report" / f)) << f;
   // The CSV holds the same number as the JSON.
   std::ifstream csv(dir / "report" / "surface_distances.csv");
@@ -277,6 +282,7 @@ TEST(BuildReport, MalformedFilesNameTheFileAndField) {
   expect_error("markers_simulated.csv", "");
 
   rr::testing::WriteSyntheticRun(dir);
-  rr::testing::WriteText(dir / "import/diaphragm_phase01.ply", "ply\nformat ascii 1.0\nelement vertex 99999999999\n");
+  rr::testing::WriteText(dir / "import/diaphragm_phase01.ply",
+                         "ply\nformat ascii 1.0\nelement vertex 99999999999\n");
   expect_error("diaphragm_phase01.ply", "");
 }

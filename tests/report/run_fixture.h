@@ -15,9 +15,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "respira/data_io/markers.h"
 #include "respira/data_io/mesh_io.h"
@@ -30,8 +29,8 @@ struct FixtureTruth {
   static constexpr double kPi = 3.14159265358979323846;
   static constexpr int kLoopSamples = 200;
   static constexpr double kP0 = 500, kA = 300, kV0 = 3e-3, kB = 5e-4, kPeriod = 4.0;
-  static constexpr double kSimAmplitude = 400;                       // Pa
-  static constexpr double kCompliance = 0.9 * kB / kSimAmplitude;   // m3 per Pa
+  static constexpr double kSimAmplitude = 400;                     // Pa
+  static constexpr double kCompliance = 0.9 * kB / kSimAmplitude;  // m3 per Pa
   static constexpr int kPhases = 3;
   // PLY stores floats: lengths that floats hold exactly (1/64 m grid, 1/1024 m ~ 1 mm heights).
   static constexpr double kSpacing = 1.0 / 64, kHeightUnit = 1.0 / 1024;
@@ -137,8 +136,9 @@ inline void WriteSyntheticRun(const fs::path& dir) {
     fs::create_directories(dir / "register/subject");
     data_io::WriteMesh((dir / "register/subject/diaphragm.ply").string(), tri);
     WriteJson(dir / "register/subject/scene.json",
-              {{"regions", {{{"name", "skin"}, {"mesh", {{"file", "skin.ply"}, {"units", "m"}}}},
-                            {{"name", "diaphragm"}, {"mesh", {{"file", "diaphragm.ply"}, {"units", "m"}}}}}}});
+              {{"regions",
+                {{{"name", "skin"}, {"mesh", {{"file", "skin.ply"}, {"units", "m"}}}},
+                 {{"name", "diaphragm"}, {"mesh", {{"file", "diaphragm.ply"}, {"units", "m"}}}}}}});
   }
 
   // Loop.
@@ -151,7 +151,8 @@ inline void WriteSyntheticRun(const fs::path& dir) {
                   T::kP0 + T::kA * std::cos(w * t));
     vp += buf;
     const double P = T::kP0 + T::kSimAmplitude * std::sin(w * t);
-    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kCompliance * (P - T::kP0), P, 1e-3);
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kCompliance * (P - T::kP0), P,
+                  1e-3);
     mon += buf;
   }
   WriteText(dir / "inputs/vp.csv", vp);
@@ -180,7 +181,9 @@ inline void WriteSyntheticRun(const fs::path& dir) {
               {{{"name", "similarity"},
                 {"termination_type", "converged"},
                 {"markers", stats(0.01, 0.011, 0.015, 0.015, 3)},
-                {"per_region", {{"skin", stats(0.009, 0.0095, 0.01, 0.01, 2)}, {"sternum", stats(0.015, 0.015, 0.015, 0.015, 1)}}},
+                {"per_region",
+                 {{"skin", stats(0.009, 0.0095, 0.01, 0.01, 2)},
+                  {"sternum", stats(0.015, 0.015, 0.015, 0.015, 1)}}},
                 {"per_surface", {{"dome", stats(0.02, 0.021, 0.03, 0.03, 25)}}}},
                {{"name", "piecewise"},
                 {"termination_type", "converged"},
@@ -189,7 +192,9 @@ inline void WriteSyntheticRun(const fs::path& dir) {
                 {"per_surface", nlohmann::json::object()}},
                {{"name", "tracking"}, {"termination_type", "skipped"}, {"markers", stats(0, 0, 0, 0, 0)}}}},
              {"markers", {{"inliers", stats(0.001, 0.00108, 0.0015, 0.0015, 3)}, {"each", each}}},
-             {"per_region", {{"skin", stats(0.00075, 0.00079, 0.001, 0.001, 2)}, {"sternum", stats(0.0015, 0.0015, 0.0015, 0.0015, 1)}}},
+             {"per_region",
+              {{"skin", stats(0.00075, 0.00079, 0.001, 0.001, 2)},
+               {"sternum", stats(0.0015, 0.0015, 0.0015, 0.0015, 1)}}},
              {"surfaces",
               {{{"name", "dome"},
                 {"region", "diaphragm"},
@@ -198,26 +203,25 @@ inline void WriteSyntheticRun(const fs::path& dir) {
                 {"hausdorff_m", 0.0045}}}}});
 
   // Calibration.
-  WriteJson(dir / "calibrate/calibration.json",
-            {{"format", "respira-calibration-result"},
-             {"version", 1},
-             {"parameters",
-              {{{"name", "k_lungs"},
-                {"value", 105.0},
-                {"standard_error", 2.5},
-                {"ci95", {100.1, 109.9}},
-                {"lower", 10},
-                {"upper", 1000},
-                {"identifiable", true},
-                {"at_bound", false}},
-               {{"name", "damping"},
-                {"value", 0.5},
-                {"standard_error", nullptr},
-                {"ci95", nullptr},
-                {"lower", 0.1},
-                {"upper", 0.5},
-                {"identifiable", false},
-                {"at_bound", true}}}}});
+  WriteJson(dir / "calibrate/calibration.json", {{"format", "respira-calibration-result"},
+                                                 {"version", 1},
+                                                 {"parameters",
+                                                  {{{"name", "k_lungs"},
+                                                    {"value", 105.0},
+                                                    {"standard_error", 2.5},
+                                                    {"ci95", {100.1, 109.9}},
+                                                    {"lower", 10},
+                                                    {"upper", 1000},
+                                                    {"identifiable", true},
+                                                    {"at_bound", false}},
+                                                   {{"name", "damping"},
+                                                    {"value", 0.5},
+                                                    {"standard_error", nullptr},
+                                                    {"ci95", nullptr},
+                                                    {"lower", 0.1},
+                                                    {"upper", 0.5},
+                                                    {"identifiable", false},
+                                                    {"at_bound", true}}}}});
 
   // The run's own records.
   const std::string markers_path = (dir / "inputs/markers.csv").string();
@@ -228,7 +232,10 @@ inline void WriteSyntheticRun(const fs::path& dir) {
              {"status", "completed"},
              {"title", "synthetic run"},
              {"stages",
-              {{{"name", "import"}, {"status", "completed"}, {"wall_time_s", 0.5}, {"message", ""},
+              {{{"name", "import"},
+                {"status", "completed"},
+                {"wall_time_s", 0.5},
+                {"message", ""},
                 {"warnings", {"an import warning"}}},
                {{"name", "register"}, {"status", "completed"}, {"wall_time_s", 2.0}, {"message", ""}},
                {{"name", "rest_shape"}, {"status", "skipped"}, {"wall_time_s", 0.0}, {"message", "issue 12"}},
