@@ -119,7 +119,7 @@ TEST(ReportHtml, RendersEveryFigureAndTableInHeadlessChromium) {
   ASSERT_EQ(dom.status, 0) << dom.out;
   // Each figure is an <svg> with its data drawn.
   const std::string markers = Element(dom.out, "svg", "fig-marker-error-time");
-  EXPECT_EQ(Count(markers, "class=\"series\""), 3u) << "one line per marker";
+  EXPECT_EQ(Count(markers, "class=\"series\""), 3u + 1u) << "one line per marker, and the tracked RMS";
   EXPECT_EQ(Count(markers, "class=\"band\""), 3u) << "the three phases shaded";
   const std::string surfaces = Element(dom.out, "svg", "fig-surface-distance");
   EXPECT_EQ(Count(surfaces, "class=\"phase-map\""), 3u);

@@ -140,6 +140,9 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
   ASSERT_EQ(d.series.error_m.rows(), 11);
   EXPECT_TRUE(std::isnan(d.series.error_m(4, 0)));
   EXPECT_NEAR(d.series.error_m(7, 2), 3e-3, kTol);
+  ASSERT_EQ(d.series.registered_rms_m.size(), 3u);
+  EXPECT_DOUBLE_EQ(d.series.registered_rms_time_s[1], 0.5);
+  EXPECT_DOUBLE_EQ(d.series.registered_rms_m[1], 0.0012);
 
   ASSERT_EQ(d.per_region.size(), 2u);
   EXPECT_EQ(d.per_region[0].region, "skin");

@@ -202,6 +202,9 @@ inline void WriteSyntheticRun(const fs::path& dir) {
                 {"measured_to_model", stats(0.002, 0.0025, 0.004, 0.004, 25)},
                 {"hausdorff_m", 0.0045}}}}});
 
+  // Tracking (registered marker RMS per frame).
+  WriteText(dir / "register/tracking.csv", "time_s,marker_rms_m\n0,0.001\n0.5,0.0012\n1,0.0011\n");
+
   // Calibration.
   WriteJson(dir / "calibrate/calibration.json", {{"format", "respira-calibration-result"},
                                                  {"version", 1},
