@@ -124,7 +124,11 @@ class Collector {
 
  private:
   std::string Path(const std::string& rel) const { return (fs::path(dir_) / rel).string(); }
-  void Warn(const std::string& w) { d_.warnings.push_back(w); }
+  // Each warning once (fit.json's stages, the .stage.json records and
+  // registration.json may repeat one another).
+  void Warn(const std::string& w) {
+    if (std::find(d_.warnings.begin(), d_.warnings.end(), w) == d_.warnings.end()) d_.warnings.push_back(w);
+  }
 
   void ReadFit() {
     const std::string path = Path("fit.json");
@@ -146,7 +150,8 @@ class Collector {
         r.status = s.Required("status").String();
         r.wall_time_s = OptionalNumber(s, "wall_time_s");
         r.message = OptionalString(s, "message");
-        if (auto w = s.Optional("warnings"))
+        // The report stage's warnings are this report's own (of an earlier build).
+        if (auto w = s.Optional("warnings"); w && r.name != "report")
           for (size_t k = 0; k < w->ArraySize(); ++k) Warn(r.name + ": " + w->At(k).String());
         d_.stages.push_back(r);
       }
@@ -239,10 +244,7 @@ class Collector {
         d_.stages.push_back({stage, OptionalString(root, "status"), OptionalNumber(root, "wall_time_s"),
                              OptionalString(root, "message")});
       if (auto w = root.Optional("warnings"))
-        for (size_t k = 0; k < w->ArraySize(); ++k) {
-          const std::string text = std::string(stage) + ": " + w->At(k).String();
-          if (std::find(d_.warnings.begin(), d_.warnings.end(), text) == d_.warnings.end()) Warn(text);
-        }
+        for (size_t k = 0; k < w->ArraySize(); ++k) Warn(std::string(stage) + ": " + w->At(k).String());
     }
   }
 

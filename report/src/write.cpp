@@ -1,6 +1,7 @@
 // WriteReport: ReportData -> report.html, report.json, CSV tables, VTK files.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -243,10 +244,26 @@ void WriteVtk(const std::string& dir, const ReportData& d) {
   }
 }
 
+// Removes the per-phase and registered-subject VTK files of an earlier
+// report, so a rebuild with fewer phases leaves none of the old ones behind
+// (only file names this writer makes; nothing else in the folder is touched).
+void RemoveEarlierVtk(const std::string& dir) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const bool ours =
+        e.path().extension() == ".vtp" &&
+        (name.rfind("diaphragm_measured_phase", 0) == 0 || name.rfind("diaphragm_simulated_phase", 0) == 0 ||
+         name == "registered_diaphragm_error.vtp" || name == "registered_markers.vtp");
+    if (ours) std::filesystem::remove(e.path(), ec);
+  }
+}
+
 }  // namespace
 
 std::string WriteReport(const std::string& report_dir, const ReportData& data) {
   data_io::MakeDirectories(report_dir);
+  RemoveEarlierVtk(report_dir);
   WriteCsvTables(report_dir, data);
   WriteVtk(report_dir, data);
   data_io::WriteFileAtomically(report_dir + "/report.json", ReportJson(data).dump(2) + "\n");

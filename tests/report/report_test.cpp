@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "report/run_fixture.h"
 #include "report_data.h"
@@ -247,6 +248,29 @@ TEST(BuildReport, WritesJsonCsvAndVtkWithTheSameNumbers) {
   for (int i = 0; i < 3; ++i) std::getline(csv, line);
   // h = 1/1024 m: mean 1.8 h, RMS sqrt(11.4) h, max 9 h, p95 8 h, Hausdorff 9 h (%.9g).
   EXPECT_EQ(line, "0,0,calibrated,25,0.0017578125,0.0032972545,0.0087890625,0.0078125,0.0087890625");
+}
+
+TEST(BuildReport, RebuildLeavesNoFileOfAnEarlierBuildAndKeepsForeignFiles) {
+  const fs::path dir = FreshDir("rebuild");
+  rr::testing::WriteSyntheticRun(dir);
+  ASSERT_TRUE(rr::BuildReport(dir.string(), rr::ReportOptions{}).ok);
+  ASSERT_TRUE(fs::exists(dir / "report/diaphragm_measured_phase02.vtp"));
+  rr::testing::WriteText(dir / "report/notes.txt", "mine");
+  fs::remove(dir / "import/diaphragm_phase02.ply");
+  // The fit's report stage records the report's warnings in fit.json: they are not taken up again.
+  nlohmann::json fit = ReadJson(dir / "fit.json");
+  fit["stages"].push_back(
+      {{"name", "report"}, {"status", "completed"}, {"warnings", {"calibrate: slow", "old"}}});
+  rr::testing::WriteJson(dir / "fit.json", fit);
+  const rr::ReportSummary s = rr::BuildReport(dir.string(), rr::ReportOptions{});
+  ASSERT_TRUE(s.ok);
+  EXPECT_FALSE(fs::exists(dir / "report/diaphragm_measured_phase02.vtp"));
+  EXPECT_TRUE(fs::exists(dir / "report/diaphragm_measured_phase01.vtp"));
+  EXPECT_TRUE(fs::exists(dir / "report/notes.txt"));
+  EXPECT_EQ(ReadJson(dir / "report/report.json").at("errors").at("surfaces").size(), 4u);
+  std::set<std::string> unique(s.warnings.begin(), s.warnings.end());
+  EXPECT_EQ(unique.size(), s.warnings.size());
+  EXPECT_EQ(unique.count("report: old"), 0u);
 }
 
 TEST(BuildReport, EmptyDirectoryIsReportedNotFatal) {
