@@ -296,12 +296,15 @@ class Collector {
       }
     }
     if (auto surfaces = root.Optional("surfaces")) {
+      bool have_surface = false;
       for (size_t k = 0; k < surfaces->ArraySize(); ++k) {
         const Node s = surfaces->At(k);
-        if (!surface_name_.empty() && OptionalString(s, "region") != "diaphragm") continue;
-        if (!surface_name_.empty() && surface_is_diaphragm_) continue;
+        // The first surface of region "diaphragm", else the first surface.
+        const bool diaphragm = OptionalString(s, "region") == "diaphragm";
+        if (have_surface && (surface_is_diaphragm_ || !diaphragm)) continue;
+        have_surface = true;
         surface_name_ = OptionalString(s, "name");
-        surface_is_diaphragm_ = OptionalString(s, "region") == "diaphragm";
+        surface_is_diaphragm_ = diaphragm;
         surface_alignment_ =
             s.Has("alignment") ? Matrix4FromJson(s.Child("alignment")) : Eigen::Matrix4d::Identity();
         registered_surface_ =
