@@ -84,6 +84,8 @@ find_package(CLI11 REQUIRED)
 add_subdirectory(registration)
 add_subdirectory(calibration)
 add_subdirectory(report)
+# pipeline (respira fit) after every module it ties together, report included.
+add_subdirectory(pipeline)
 if(RESPIRA_BUILD_APPS)
   add_subdirectory(apps)
 endif()

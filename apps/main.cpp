@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   respira::apps::AddExportCommand(app, run);
   respira::apps::AddRegisterCommand(app, run);
   respira::apps::AddReportCommand(app, run);
+  respira::apps::AddFitCommand(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -37,6 +37,7 @@ endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 respira_test_folder(respira_report_tests ${CMAKE_CURRENT_SOURCE_DIR}/report respira::report)
 target_include_directories(respira_report_tests PRIVATE ${PROJECT_SOURCE_DIR}/report/src ${PROJECT_SOURCE_DIR}/data_io/src)
+respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
 if(TARGET respira_apps_tests AND TARGET respira)

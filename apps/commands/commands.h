@@ -20,5 +20,6 @@ void AddCalibrateCommand(CLI::App& app, CommandRunner& run);  // calibrate.cpp
 void AddExportCommand(CLI::App& app, CommandRunner& run);     // export.cpp
 void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
 void AddReportCommand(CLI::App& app, CommandRunner& run);     // report.cpp
+void AddFitCommand(CLI::App& app, CommandRunner& run);        // fit.cpp
 
 }  // namespace respira::apps
