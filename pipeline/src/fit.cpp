@@ -336,8 +336,9 @@ StageResult Run::Register(const fs::path& staging) {
   if (out.IsSolutionUsable()) {
     s.status = "completed";
   } else if (c_.accept_poor_fit) {
+    // Accepted, as `respira register --accept-poor-fit` accepts it (exit 0):
+    // a warning, not a poor stage.
     s.status = "completed";
-    s.poor = true;
     s.warnings.push_back("the registration is " + out.registration.termination_type + " (" +
                          out.registration.message + "); accepted (registration.accept_poor_fit)");
   } else {

@@ -61,7 +61,7 @@ struct StageResult {
   std::string name;
   std::string status;      // "completed", "failed", "skipped", "incomplete", "not_run"
   bool resumed = false;    // completed by an earlier run with the same inputs: not rerun
-  bool poor = false;       // completed, but the fit is poor (accepted) or did not converge
+  bool poor = false;       // completed, but the calibration did not converge or is not identifiable
   double wall_time_s = 0;  // of the run that made it (the earlier one when resumed)
   std::string message;
   std::string inputs_sha256;
