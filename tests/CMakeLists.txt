@@ -44,6 +44,7 @@ target_include_directories(respira_report_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_
 if(TARGET respira)
   add_dependencies(respira_report_tests respira)
 endif()
+respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
 if(TARGET respira_apps_tests AND TARGET respira)
