@@ -7,6 +7,7 @@
 
 #include "commands/commands.h"
 #include "exit_codes.h"
+#include "log.h"
 #include "respira/data_io/error.h"
 #include "version.h"
 
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
   respira::apps::AddCalibrateCommand(app, run);
   respira::apps::AddExportCommand(app, run);
   respira::apps::AddRegisterCommand(app, run);
+  respira::apps::AddLogOptions(app);  // after every command: --quiet, --log-json on each
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -73,13 +75,20 @@ int main(int argc, char** argv) {
     std::cerr << "run 'respira --help' (or 'respira COMMAND --help') for the usage\n";
     return kExitBadInput;
   }
+  respira::apps::SetStageFromCommandLine(app);
+  // The JSON log ends with one summary event, whatever the outcome.
+  respira::apps::Log& log = respira::apps::Console();
   try {
-    return run ? run() : kExitBadInput;
+    const int code = run ? run() : kExitBadInput;
+    log.Finish(code);
+    return code;
   } catch (const respira::data_io::IoError& e) {
     std::cerr << "respira: error: " << e.what() << "\n";
+    log.Finish(kExitBadInput, e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "respira: error: " << e.what() << "\n";
+    log.Finish(respira::apps::kExitInternalError, e.what());
     return respira::apps::kExitInternalError;
   }
 }

@@ -17,6 +17,8 @@
 
 #include <unistd.h>
 
+#include "log.h"
+
 namespace respira::apps {
 
 class Progress {
@@ -126,10 +128,11 @@ inline void Progress::Finish(int64_t done, const std::string& detail) {
 // A progress callback for a long read reporting (bytes done, bytes in all),
 // such as data_io::NiftiReadOptions::progress: a bar in MiB on a terminal for
 // reads of at least min_bytes, nothing otherwise (logs and pipes stay clean).
-// The bar is finished when the read reports its last byte.
+// The bar is finished when the read reports its last byte. Nothing with
+// --quiet or --log-json (log.h).
 inline std::function<void(uint64_t, uint64_t)> TerminalByteProgress(std::string label,
                                                                     uint64_t min_bytes = uint64_t(32) << 20) {
-  if (!Progress::StderrIsTerminal()) return {};
+  if (!Console().ShowsProgress() || !Progress::StderrIsTerminal()) return {};
   auto bar = std::make_shared<std::unique_ptr<Progress>>();
   return [bar, label = std::move(label), min_bytes](uint64_t done, uint64_t total) {
     if (total < min_bytes) return;

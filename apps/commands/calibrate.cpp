@@ -11,6 +11,7 @@
 #include <memory>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "respira/calibration/calibration.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
@@ -35,25 +36,25 @@ int RunCalibrate(const CalibrateArgs& a) {
   if (a.max_iterations >= 0) config.solver.max_iterations = a.max_iterations;
   if (a.threads > 0) config.solver.threads = a.threads;
   calibration::Calibration fit(config);
-  std::printf("calibration %s: %d parameter(s), %d residual(s), scene %s\n", a.config.c_str(),
-              fit.num_parameters(), fit.num_residuals(), config.scene_path.c_str());
-  std::printf(
+  Info("calibration %s: %d parameter(s), %d residual(s), scene %s\n", a.config.c_str(), fit.num_parameters(),
+       fit.num_residuals(), config.scene_path.c_str());
+  Info(
       "time step %.4g s for the whole fit (configured %.4g s, critical at the stiffest bounds %.4g s), "
       "derivatives %s\n",
       fit.time_step_s(), config.time_step_s, fit.critical_time_step_s(),
       calibration::DerivativesToString(config.solver.derivatives));
   std::fflush(stdout);
   const calibration::CalibrationSummary s = fit.Solve([](const calibration::IterationReport& it) {
-    std::printf("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost,
-                it.step_norm, it.trust_region_radius, it.successful ? "" : "(rejected)");
+    Info("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost,
+         it.step_norm, it.trust_region_radius, it.successful ? "" : "(rejected)");
     std::fflush(stdout);
   });
   std::filesystem::create_directories(a.out);
   data_io::WriteFileAtomically(a.out + "/calibration.json", calibration::CalibrationJson(config, s));
   data_io::WriteFileAtomically(a.out + "/fitted_scene.json", fit.FittedSceneJson(s.Values()));
   const bool run_ok = fit.WriteRun(s.Values(), a.out + "/run");
-  std::printf("%s", s.FullReport().c_str());
-  std::printf("outputs in %s: calibration.json, fitted_scene.json, run/\n", a.out.c_str());
+  Summary("%s", s.FullReport().c_str());
+  Summary("outputs in %s: calibration.json, fitted_scene.json, run/\n", a.out.c_str());
   if (!s.converged) {
     std::fprintf(stderr, "respira: the fit did not converge (%s): %s\n", s.termination_type.c_str(),
                  s.message.c_str());

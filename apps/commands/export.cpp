@@ -22,6 +22,7 @@
 #include <string>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
@@ -90,16 +91,15 @@ int RunExport(const ExportArgs& a) {
       series.push_back({e.time_s, name});
     }
     data_io::WritePvd((fs::path(a.out) / "simulation.pvd").string(), series);
-    std::cout << "exported " << frames.size() << " frame(s) in LPS millimetres -> " << a.out
-              << "/simulation.pvd (frames in " << a.out << "/frames)\n";
+    Summary("exported %zu frame(s) in LPS millimetres -> %s/simulation.pvd (frames in %s/frames)\n",
+            frames.size(), a.out.c_str(), a.out.c_str());
     return 0;
   }
   const data_io::Mesh mesh = data_io::ReadMesh(a.input);
-  if (!mesh.unit_declared)
-    std::cerr << "respira: warning: " << a.input << " states no length unit; read as metres\n";
+  if (!mesh.unit_declared) Warning("%s states no length unit; read as metres", a.input.c_str());
   const std::string out = (fs::path(a.out) / fs::path(a.input).filename()).string();
   data_io::WriteMesh(out, mesh.InLpsMillimetres());
-  std::cout << "exported " << a.input << " in LPS millimetres -> " << out << "\n";
+  Summary("exported %s in LPS millimetres -> %s\n", a.input.c_str(), out.c_str());
   return 0;
 }
 

@@ -22,20 +22,20 @@
 // respira/data_io/diaphragm.h. Every file is written atomically; nothing is
 // written if any phase has no dome (the error says which). DIR is replaced as
 // a whole, with DIR/.respira_manifest.json (respira/data_io/run_directory.h).
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <Eigen/LU>
-#include <nlohmann/json.hpp>
-
 #include "commands/commands.h"
+#include "log.h"
 #include "progress.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/diaphragm.h"
@@ -43,8 +43,8 @@
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/nifti.h"
 #include "respira/data_io/run_directory.h"
-#include "version.h"
 #include "respira/data_io/vtk_output.h"
+#include "version.h"
 
 namespace respira::apps {
 namespace {
@@ -166,7 +166,7 @@ int RunImportMri(const ImportMriArgs& a) {
   const std::vector<DiaphragmPhase> phases = ExtractDiaphragm(volume, o, a.image);
   for (const auto& ph : phases)
     if (const std::string w = CutByFieldOfView(volume, ph); !w.empty()) warnings.push_back(w);
-  for (const auto& w : warnings) std::cerr << "respira: warning: " << w << "\n";
+  for (const auto& w : warnings) Warning("%s", w.c_str());
   for (const auto& ph : phases)
     if (ph.triangles == 0) {
       std::ostringstream msg;
@@ -252,9 +252,11 @@ int RunImportMri(const ImportMriArgs& a) {
                     {"apex_height_m", ph.apex_height_m},
                     {"apex_from_fit", ph.apex_from_fit},
                     {"highest_vertex_ras_m", Vec(ph.highest_vertex_ras_m)}});
-    std::cout << "phase " << t << ": " << ph.triangles << " triangles, area " << ph.area_m2 * 1e4
-              << " cm^2, apex height " << ph.apex_height_m * 1e3 << " mm (RAS z) -> " << a.out << "/" << vtp
-              << ", " << ply << "\n";
+    std::ostringstream line;
+    line << "phase " << t << ": " << ph.triangles << " triangles, area " << ph.area_m2 * 1e4
+         << " cm^2, apex height " << ph.apex_height_m * 1e3 << " mm (RAS z) -> " << a.out << "/" << vtp
+         << ", " << ply << "\n";
+    Info("%s", line.str().c_str());
   }
   summary["phases"] = list;
   summary["pvd"] = "diaphragm.pvd";
@@ -262,8 +264,8 @@ int RunImportMri(const ImportMriArgs& a) {
   WritePvd(dir + "/diaphragm.pvd", series);
   WriteFileAtomically(dir + "/summary.json", summary.dump(2) + "\n");
   run_dir.Commit();
-  std::cout << "series: " << a.out << "/diaphragm.pvd (open it in ParaView)\n";
-  std::cout << "summary: " << a.out << "/summary.json (RAS, metres)\n";
+  Summary("series: %s/diaphragm.pvd (open it in ParaView)\n", a.out.c_str());
+  Summary("summary: %s/summary.json (RAS, metres)\n", a.out.c_str());
   return 0;
 }
 

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "progress.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
@@ -315,10 +316,10 @@ void PrintText(const json& j) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     const json& v = it.value();
     if ((v.is_array() || v.is_object()) && v.size() > 6) {
-      std::cout << "  " << std::left << std::setw(18) << it.key() << " " << it.value().size() << " entries\n";
+      Summary("  %-18s %zu entries\n", it.key().c_str(), it.value().size());
       continue;
     }
-    std::cout << "  " << std::left << std::setw(18) << it.key() << " " << it.value().dump() << "\n";
+    Summary("  %-18s %s\n", it.key().c_str(), it.value().dump().c_str());
   }
 }
 
@@ -359,11 +360,12 @@ void AddInfoCommand(CLI::App& app, CommandRunner& run) {
                                             ".obj, .off, .stl, .ply, .vtk, .vtp, .json or .pvd)");
       }
       if (*as_json) {
-        std::cout << j.dump(2) << "\n";
+        Summary("%s\n", j.dump(2).c_str());
       } else {
-        std::cout << *file << ": " << j["format"].get<std::string>() << "\n";
+        Summary("%s: %s\n", file->c_str(), j["format"].get<std::string>().c_str());
         PrintText(j);
       }
+      Console().SummaryField("info", j);
       return 0;
     };
   });

@@ -14,6 +14,7 @@
 #include <memory>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/markers.h"
@@ -78,7 +79,7 @@ int RunRegister(const RegisterArgs& a) {
   if (!options.IsValid(&error)) throw data_io::IoError("command line", "", error);
 
   // ---- inputs
-  std::printf("register: loading %s\n", a.model.c_str());
+  Info("register: loading %s\n", a.model.c_str());
   std::fflush(stdout);
   const data_io::Scene scene = data_io::LoadScene(a.model);
   const sim::Model<double>& model = scene.model;
@@ -87,8 +88,7 @@ int RunRegister(const RegisterArgs& a) {
   inputs.markers_file = a.markers;
   inputs.placement = a.placement;
   const data_io::MarkerTrajectories trajectories = data_io::ReadMarkers(a.markers, &inputs.warnings);
-  for (const std::string& w : inputs.warnings)
-    std::fprintf(stderr, "respira: warning: %s: %s\n", a.markers.c_str(), w.c_str());
+  for (const std::string& w : inputs.warnings) Warning("%s: %s", a.markers.c_str(), w.c_str());
   reg::RegistrationProblem problem;
   problem.model = &model;
   reg::MarkerMatch match;
@@ -131,24 +131,24 @@ int RunRegister(const RegisterArgs& a) {
   }
   const int usable = automatic ? static_cast<int>(problem.unlabelled_points_m.size())
                                : reg::UsableMarkers(match, trajectories, inputs.frame);
-  std::printf("register: %d %s marker(s) in frame %d (t = %.4g s) of %s, %zu surface(s)\n", usable,
-              automatic ? "unlabelled" : "placed", inputs.frame, inputs.frame_time_s, a.markers.c_str(),
-              problem.surfaces.size());
+  Info("register: %d %s marker(s) in frame %d (t = %.4g s) of %s, %zu surface(s)\n", usable,
+       automatic ? "unlabelled" : "placed", inputs.frame, inputs.frame_time_s, a.markers.c_str(),
+       problem.surfaces.size());
   if (!match.missing_from_file.empty())
-    std::printf("  placed but not in the marker file: %s\n", List(match.missing_from_file).c_str());
+    Info("  placed but not in the marker file: %s\n", List(match.missing_from_file).c_str());
   if (!match.unplaced.empty())
-    std::printf("  in the marker file but not placed: %s\n", List(match.unplaced).c_str());
-  std::printf("register: fitting (similarity, surfaces, piecewise) ...\n");
+    Info("  in the marker file but not placed: %s\n", List(match.unplaced).c_str());
+  Info("register: fitting (similarity, surfaces, piecewise) ...\n");
   std::fflush(stdout);
 
   // ---- registration
   reg::RegistrationResult result;
   const reg::RegistrationSummary summary = reg::Register(problem, options, &result);
   if (summary.termination_type == "failure") {
-    std::cout << summary.FullReport();
+    Summary("%s", summary.FullReport().c_str());
     throw data_io::IoError(a.markers, "", "cannot register: " + summary.message);
   }
-  std::printf("register: writing %s\n", a.out.c_str());
+  Info("register: writing %s\n", a.out.c_str());
   std::fflush(stdout);
   data_io::MakeDirectories(a.out);
   const reg::SubjectSceneReport subject = reg::WriteSubjectScene(a.model, result.x_subject, result.similarity,
@@ -163,7 +163,7 @@ int RunRegister(const RegisterArgs& a) {
       frames.push_back(reg::ExtractFrame(match, trajectories, f));
       times.push_back(trajectories.TimeS(f));
     }
-    std::printf("register: tracking %d frames ...\n", trajectories.frames());
+    Info("register: tracking %d frames ...\n", trajectories.frames());
     std::fflush(stdout);
     std::vector<reg::RegistrationResult> per_frame;
     tracking = reg::Track(problem, frames, options, &per_frame);
@@ -171,26 +171,25 @@ int RunRegister(const RegisterArgs& a) {
   }
 
   // ---- one-screen summary
-  std::cout << summary.FullReport();
-  std::printf("similarity scale %.4f\n", result.scale);
+  Summary("%s", summary.FullReport().c_str());
+  Summary("similarity scale %.4f\n", result.scale);
   int outliers = 0;
   for (uint8_t o : result.marker_outlier) outliers += o;
   if (outliers > 0) {
     std::vector<std::string> labels;
     for (size_t i = 0; i < result.marker_outlier.size() && i < problem.markers.size(); ++i)
       if (result.marker_outlier[i]) labels.push_back(problem.markers[i].label);
-    std::printf("outliers (not counted): %s\n", List(labels).c_str());
+    Summary("outliers (not counted): %s\n", List(labels).c_str());
   }
-  if (a.track) std::cout << "tracking: " << tracking.BriefReport() << "\n";
-  for (const std::string& p : subject.problems) std::printf("subject scene: %s\n", p.c_str());
-  std::printf("outputs in %s: registration.json, residuals.vtp, subject/scene.json%s\n", a.out.c_str(),
-              a.track ? ", tracking.csv, skin.pvd" : "");
+  if (a.track) Summary("tracking: %s\n", tracking.BriefReport().c_str());
+  for (const std::string& p : subject.problems) Summary("subject scene: %s\n", p.c_str());
+  Summary("outputs in %s: registration.json, residuals.vtp, subject/scene.json%s\n", a.out.c_str(),
+          a.track ? ", tracking.csv, skin.pvd" : "");
   const bool good = summary.IsSolutionUsable() && subject.IsUsable() &&
                     (!a.track || tracking.termination_type == "converged");
   if (good) return 0;
   if (a.accept_poor_fit) {
-    std::fprintf(stderr, "respira: warning: the fit is %s; accepted (--accept-poor-fit)\n",
-                 summary.termination_type.c_str());
+    Warning("the fit is %s; accepted (--accept-poor-fit)", summary.termination_type.c_str());
     return 0;
   }
   std::fprintf(

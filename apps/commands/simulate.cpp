@@ -25,7 +25,7 @@
 #include "commands/commands.h"
 #include "exit_codes.h"
 #include "interrupt.h"
-#include "progress.h"
+#include "log.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/run_directory.h"
 #include "respira/data_io/scene.h"
@@ -140,27 +140,26 @@ int RunSimulate(const SimulateArgs& a) {
   sim::Simulator<double>& simulator = *simulator_ptr;
 
   const double critical = simulator.EstimateCriticalTimeStep();
-  std::printf("scene %s: %d nodes, %zu region(s), %zu compartment(s)\n", a.scene.c_str(),
-              model.num_elements(), model.regions.size(), model.compartments.size());
-  std::printf("time step %s (critical time step about %s), duration %s: %lld steps, %s, %d thread(s)\n",
-              Seconds(options.time_step_s).c_str(), critical > 0 ? Seconds(critical).c_str() : "n/a",
-              Seconds(options.duration_s).c_str(), static_cast<long long>(total),
-              sim::IntegratorTypeToString(options.integrator), options.threads);
+  Info("scene %s: %d nodes, %zu region(s), %zu compartment(s)\n", a.scene.c_str(), model.num_elements(),
+       model.regions.size(), model.compartments.size());
+  Info("time step %s (critical time step about %s), duration %s: %lld steps, %s, %d thread(s)\n",
+       Seconds(options.time_step_s).c_str(), critical > 0 ? Seconds(critical).c_str() : "n/a",
+       Seconds(options.duration_s).c_str(), static_cast<long long>(total),
+       sim::IntegratorTypeToString(options.integrator), options.threads);
   const data_io::OutputProjection projected = data_io::SimulationOutput::Project(
       model, simulator.MonitorColumns().size(), total, monitor_every, scene.frame_every_n_steps);
-  std::printf("projected output: %lld monitor rows (%s), %lld frame(s) of up to %s: about %s in all\n",
-              static_cast<long long>(projected.monitor_rows),
-              data_io::FormatBytes(projected.monitor_bytes).c_str(), static_cast<long long>(projected.frames),
-              data_io::FormatBytes(projected.frame_bytes).c_str(),
-              data_io::FormatBytes(projected.total_bytes).c_str());
+  Info("projected output: %lld monitor rows (%s), %lld frame(s) of up to %s: about %s in all\n",
+       static_cast<long long>(projected.monitor_rows), data_io::FormatBytes(projected.monitor_bytes).c_str(),
+       static_cast<long long>(projected.frames), data_io::FormatBytes(projected.frame_bytes).c_str(),
+       data_io::FormatBytes(projected.total_bytes).c_str());
   std::fflush(stdout);
-  for (const std::string& w : plan_warnings) std::fprintf(stderr, "respira: warning: %s\n", w.c_str());
+  for (const std::string& w : plan_warnings) Warning("%s", w.c_str());
   const bool warned = critical > 0 && options.time_step_s > critical;
   if (warned)
-    std::fprintf(stderr,
-                 "respira: warning: time step %g s exceeds the explicit stability limit of about %g s "
-                 "(2 sqrt(m/k_eff)); the run may diverge (the guard will stop it); try --time-step-s %.2g\n",
-                 options.time_step_s, critical, 0.5 * critical);
+    Warning(
+        "time step %g s exceeds the explicit stability limit of about %g s "
+        "(2 sqrt(m/k_eff)); the run may diverge (the guard will stop it); try --time-step-s %.2g",
+        options.time_step_s, critical, 0.5 * critical);
   const double limit_bytes = a.max_output_gb * 1e9;
   if (projected.total_bytes > limit_bytes)
     throw data_io::IoError(
@@ -172,10 +171,10 @@ int RunSimulate(const SimulateArgs& a) {
   if (a.check) {
     if (!out.empty()) {
       const auto foreign = data_io::RunDirectory::Check(out, a.force);  // throws if it would be refused
-      std::printf("output directory %s: %s\n", out.c_str(),
-                  foreign.empty() ? "accepted" : "accepted (--force: files respira did not write are kept)");
+      Info("output directory %s: %s\n", out.c_str(),
+           foreign.empty() ? "accepted" : "accepted (--force: files respira did not write are kept)");
     }
-    std::printf("check passed: nothing was run or written\n");
+    Summary("check passed: nothing was run or written\n");
     return kExitSuccess;
   }
 
@@ -186,7 +185,7 @@ int RunSimulate(const SimulateArgs& a) {
       out, {a.force, CommandLine(a, out), std::string(kVersion) + " (git " + kGitCommit + ")"});
   data_io::SimulationOutput output(run_dir.staging(), monitor_every, scene.frame_every_n_steps);
   output.SetFramePointsFloat32(scene.frame_points_float32);
-  Progress progress(total, "steps", Progress::StderrIsTerminal());
+  StageProgress progress(total, "steps");
   sim::SimulationSummary summary;
   summary = simulator.Run([&](const sim::Simulator<double>& s) {
     output.Observe(s);
@@ -216,25 +215,27 @@ int RunSimulate(const SimulateArgs& a) {
   for (const std::string& w : summary.warnings) {
     const bool printed = (warned && w.rfind("time_step_s", 0) == 0) ||
                          std::find(plan_warnings.begin(), plan_warnings.end(), w) != plan_warnings.end();
-    if (!printed) std::fprintf(stderr, "respira: warning: %s\n", w.c_str());
+    if (!printed) Warning("%s", w.c_str());
   }
   const double ns_per_node_step = summary.steps > 0 && summary.nodes > 0
                                       ? 1e9 * summary.wall_time_s / (double(summary.steps) * summary.nodes)
                                       : 0;
-  std::printf("%s; stepping took %s (%.0f ns per node-step)\n", summary.message.c_str(),
-              Seconds(summary.wall_time_s).c_str(), ns_per_node_step);
+  Summary("%s; stepping took %s (%.0f ns per node-step)\n", summary.message.c_str(),
+          Seconds(summary.wall_time_s).c_str(), ns_per_node_step);
   // Compartments only: closed regions are in summary.json and monitors.csv.
   for (size_t c = 0; c < model.compartments.size(); ++c)
-    std::printf("final volume %s: %.9g m^3\n", model.compartments[c].name.c_str(),
-                simulator.CompartmentVolume(static_cast<int>(c)));
-  std::printf("outputs in %s:\n", out.c_str());
-  std::printf("  %s/monitors.csv  (%lld rows)\n", out.c_str(), static_cast<long long>(output.rows_written()));
+    Summary("final volume %s: %.9g m^3\n", model.compartments[c].name.c_str(),
+            simulator.CompartmentVolume(static_cast<int>(c)));
+  Console().SummaryField("output_directory", out);
+  Console().SummaryField("termination_type", sim::TerminationTypeToString(summary.termination_type));
+  Summary("outputs in %s:\n", out.c_str());
+  Summary("  %s/monitors.csv  (%lld rows)\n", out.c_str(), static_cast<long long>(output.rows_written()));
   if (output.frames_written() > 0)
-    std::printf("  %s/simulation.pvd  (%d frames in %s/frames; open it in ParaView)\n", out.c_str(),
-                output.frames_written(), out.c_str());
-  std::printf("  %s/summary.json\n", out.c_str());
+    Summary("  %s/simulation.pvd  (%d frames in %s/frames; open it in ParaView)\n", out.c_str(),
+            output.frames_written(), out.c_str());
+  Summary("  %s/summary.json\n", out.c_str());
   for (const std::string& k : run_dir.kept())
-    std::printf("  kept (not respira's): %s/%s\n", out.c_str(), k.c_str());
+    Summary("  kept (not respira's): %s/%s\n", out.c_str(), k.c_str());
   std::fflush(stdout);
 
   if (interrupted) {

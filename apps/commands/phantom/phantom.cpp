@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "log.h"
 #include "progress.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/run_directory.h"
@@ -39,7 +40,9 @@ phantoms::Posture PostureOption(const std::string& text) {
 }
 
 phantoms::ProgressCallback TerminalProgress(const std::string& label) {
-  if (!Progress::StderrIsTerminal()) return {};
+  if (Console().mode() == LogMode::kJson)
+    return [](double fraction, const std::string& stage) { Console().ProgressEvent(fraction, stage); };
+  if (!Console().ShowsProgress() || !Progress::StderrIsTerminal()) return {};
   // One line redrawn at every stage, with the time spent so far. (Not
   // apps::Progress: its rate limit would hide a stage that follows another
   // within 0.1 s, and its estimate of the time left assumes even work, which
@@ -68,12 +71,11 @@ int RunPhantom(const std::string& dir,
     throw data_io::IoError(flag, "", e.problem());
   }
   run_dir.Commit();
-  std::printf("wrote %s/scene.json (time step %g s, %g steps)\n", dir.c_str(), scene.time_step_s,
-              scene.steps);
+  Summary("wrote %s/scene.json (time step %g s, %g steps)\n", dir.c_str(), scene.time_step_s, scene.steps);
   for (const std::string& kept : run_dir.kept())
-    std::printf("kept %s/%s (not written by this command)\n", dir.c_str(), kept.c_str());
-  std::printf("run it with: respira simulate %s/scene.json --out %s/run\n", dir.c_str(), dir.c_str());
-  std::printf("%s\n", scene.summary.c_str());
+    Summary("kept %s/%s (not written by this command)\n", dir.c_str(), kept.c_str());
+  Summary("run it with: respira simulate %s/scene.json --out %s/run\n", dir.c_str(), dir.c_str());
+  Summary("%s\n", scene.summary.c_str());
   return 0;
 }
 
