@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   respira::apps::AddCalibrateCommand(app, run);
   respira::apps::AddExportCommand(app, run);
   respira::apps::AddRegisterCommand(app, run);
+  respira::apps::AddReportCommand(app, run);
   respira::apps::AddLogOptions(app);  // after every command: --quiet, --log-json on each
   try {
     app.parse(argc, argv);
