@@ -46,6 +46,8 @@ std::vector<std::string> SplitCommas(const std::string& line) {
 std::string IdProblem(const std::string& id) {
   if (id.empty()) return "empty id";
   if (id.size() > 64) return "id longer than 64 characters";
+  if (id == "report" || id == "logs")
+    return "id '" + id + "' is reserved (DIR/" + id + "/ is the cohort's own)";
   if (!std::isalnum(static_cast<unsigned char>(id[0])))
     return "id '" + id + "' must start with a letter or digit";
   for (char c : id)

@@ -129,6 +129,8 @@ TEST_F(Cohort, RefusesBadCsvNamingFileAndLine) {
             bad +
                 ": line 2, column id: id 'S 1' may hold only letters, digits, '.', '_' and '-' (it names a "
                 "directory)");
+  EXPECT_EQ(CsvError("id,config\nlogs,configs/S01.json\n"),
+            bad + ": line 2, column id: id 'logs' is reserved (DIR/logs/ is the cohort's own)");
   EXPECT_EQ(CsvError("id,config\nS01\n"), bad + ": line 2: 1 cells, the header has 2");
   EXPECT_EQ(CsvError("id,config,age\n"),
             bad + ": line 1, column 3: unexpected column 'age' (the header is: id,config)");
