@@ -22,8 +22,6 @@
 // respira/data_io/diaphragm.h. Every file is written atomically; nothing is
 // written if any phase has no dome (the error says which). DIR is replaced as
 // a whole, with DIR/.respira_manifest.json (respira/data_io/run_directory.h).
-#include "respira/data_io/import_mri.h"
-
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -34,6 +32,7 @@
 #include "log.h"
 #include "progress.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/import_mri.h"
 #include "version.h"
 
 namespace respira::apps {
