@@ -16,9 +16,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "commands/cohort.h"
 #include "commands/commands.h"
 #include "exit_codes.h"
 #include "interrupt.h"
+#include "log.h"
 #include "respira/data_io/error.h"
 #include "respira/pipeline/fit_config.h"
 #include "version.h"
@@ -101,7 +103,7 @@ void AddFitCommand(CLI::App& app, CommandRunner& run) {
       "Writes DIR/fit.json, DIR/provenance.json and a folder per stage. A rerun on the same DIR resumes.\n"
       "Exit codes: 0 completed; 2 bad input; 3 a stage failed; 4 a poor or non-converged fit;\n"
       "130 / 143 interrupted (a rerun resumes).");
-  cmd->add_option("config", a->config, "Fit configuration (JSON, docs/FIT_FORMAT.md)")->required();
+  cmd->add_option("config", a->config, "Fit configuration (JSON, docs/FIT_FORMAT.md); or --cohort");
   cmd->add_option("--out", a->out, "Output directory (resumed when it holds an earlier run of this fit)")
       ->required();
   cmd->add_flag("--restart", a->restart, "Rerun every stage (ignore completed stages)");
@@ -112,7 +114,20 @@ void AddFitCommand(CLI::App& app, CommandRunner& run) {
   cmd->add_flag("--quiet", a->quiet, "No progress; only errors and the final summary");
   cmd->add_flag("--log-json", a->log_json,
                 "One JSON object per line on stdout (stage, progress, warning, summary)");
-  cmd->callback([a, &run] { run = [a] { return RunFitCommand(*a); }; });
+  const std::shared_ptr<CohortArgs> cohort = AddCohortOptions(cmd);
+  cmd->callback([a, cohort, &run] {
+    if (CohortRequested(*cohort)) {
+      if (!a->config.empty())
+        throw CLI::ValidationError("fit", "give either CONFIG or --cohort SUBJECTS.csv, not both");
+      // The cohort's own output goes through the console (log.h) in the mode asked for.
+      if (a->quiet) Console().set_mode(LogMode::kQuiet);
+      if (a->log_json) Console().set_mode(LogMode::kJson);
+      run = [a, cohort] { return RunCohort(*cohort, a->out); };
+      return;
+    }
+    if (a->config.empty()) throw CLI::RequiredError("config (or --cohort SUBJECTS.csv)");
+    run = [a] { return RunFitCommand(*a); };
+  });
 }
 
 }  // namespace respira::apps

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "progress.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/import_mri.h"
@@ -74,11 +75,11 @@ int RunImportMri(const ImportMriArgs& a) {
   o.version = std::string(kVersion) + " (git " + kGitCommit + ")";
   o.read_progress = apps::TerminalByteProgress("of " + a.image + " read");
   const std::string out = a.out;
-  o.progress = [out](const std::string& line) { std::cout << line << "\n"; };
+  o.progress = [out](const std::string& line) { Info("%s\n", line.c_str()); };
   const data_io::ImportMriSummary s = data_io::ImportMri(o, a.out);
-  for (const auto& w : s.warnings) std::cerr << "respira: warning: " << w << "\n";
-  std::cout << "series: " << a.out << "/diaphragm.pvd (open it in ParaView)\n";
-  std::cout << "summary: " << a.out << "/summary.json (RAS, metres)\n";
+  for (const auto& w : s.warnings) Warning("%s", w.c_str());
+  Summary("series: %s/diaphragm.pvd (open it in ParaView)\n", a.out.c_str());
+  Summary("summary: %s/summary.json (RAS, metres)\n", a.out.c_str());
   return 0;
 }
 

@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "commands/commands.h"
+#include "log.h"
 #include "respira/data_io/error.h"
 #include "respira/registration/register_files.h"
 
@@ -60,20 +61,17 @@ int RunRegister(const RegisterArgs& a) {
   r.marker_sigma_mm = a.marker_sigma_mm;
   r.marker_radius_mm = a.marker_radius_mm;
   r.threads = a.threads;
-  const reg::RegisterFilesSummary s = reg::RegisterFromFiles(r, a.out, [](const std::string& line) {
-    std::printf("register: %s\n", line.c_str());
-    std::fflush(stdout);
-  });
-  for (const std::string& w : s.warnings) std::fprintf(stderr, "respira: warning: %s\n", w.c_str());
+  const reg::RegisterFilesSummary s =
+      reg::RegisterFromFiles(r, a.out, [](const std::string& line) { Info("register: %s\n", line.c_str()); });
+  for (const std::string& w : s.warnings) Warning("%s", w.c_str());
 
   // ---- one-screen summary
-  std::cout << s.FullReport();
-  std::printf("outputs in %s: registration.json, residuals.vtp, subject/scene.json%s\n", a.out.c_str(),
-              a.track ? ", tracking.csv, skin.pvd" : "");
+  Summary("%s", s.FullReport().c_str());
+  Summary("outputs in %s: registration.json, residuals.vtp, subject/scene.json%s\n", a.out.c_str(),
+          a.track ? ", tracking.csv, skin.pvd" : "");
   if (s.IsSolutionUsable()) return 0;
   if (a.accept_poor_fit) {
-    std::fprintf(stderr, "respira: warning: the fit is %s; accepted (--accept-poor-fit)\n",
-                 s.registration.termination_type.c_str());
+    Warning("the fit is %s; accepted (--accept-poor-fit)", s.registration.termination_type.c_str());
     return 0;
   }
   std::fprintf(
