@@ -35,8 +35,6 @@ struct FitArgs {
   bool restart = false;
   bool force = false;
   int threads = 1;
-  bool quiet = false;
-  bool log_json = false;
 };
 
 int RunFitCommand(const FitArgs& a) {
@@ -52,28 +50,24 @@ int RunFitCommand(const FitArgs& a) {
   o.git_commit = kGitCommit;
   o.command_line = "respira fit '" + a.config + "' --out '" + a.out + "'" + (a.restart ? " --restart" : "") +
                    (a.force ? " --force" : "") + " --threads " + std::to_string(a.threads);
-  // Library code reports through the callback; text or one JSON object per line here.
-  const pipeline::FitSummary s = pipeline::RunFit(config, o, [&a](const pipeline::ProgressEvent& e) {
-    if (a.log_json) {
-      nlohmann::json j{{"event", e.event}, {"stage", e.stage}, {"message", e.message}};
-      if (e.fraction >= 0) j["fraction"] = e.fraction;
-      std::cout << j.dump() << std::endl;
-    } else if (e.event == "warning") {
-      std::cerr << "respira: warning: " << e.stage << ": " << e.message << "\n";
-    } else if (!a.quiet) {
-      std::cout << "fit: " << e.stage << ": " << e.message << std::endl;
+  // Library code reports through the callback; the console (log.h) writes it
+  // as text, drops it (--quiet) or makes one JSON object per line (--log-json).
+  const pipeline::FitSummary s = pipeline::RunFit(config, o, [](const pipeline::ProgressEvent& e) {
+    Console().set_stage("fit " + e.stage);
+    if (e.event == "warning") {
+      Console().Warning(e.stage + ": " + e.message);
+    } else if (e.event == "progress" && e.fraction >= 0 && Console().mode() == LogMode::kJson) {
+      Console().ProgressEvent(e.fraction, e.message);
+    } else {
+      // JSON lines carry the stage in their own field.
+      Console().Info(Console().mode() == LogMode::kJson ? e.message : "fit: " + e.stage + ": " + e.message + "\n");
     }
   });
-  if (a.log_json) {
-    nlohmann::json j{{"event", "summary"},
-                     {"status", s.status},
-                     {"message", s.message},
-                     {"run_dir", s.run_dir},
-                     {"wall_time_s", s.wall_time_s}};
-    std::cout << j.dump() << std::endl;
-  } else {
-    std::cout << s.FullReport();
-  }
+  Console().set_stage("fit");
+  Console().Summary(s.FullReport());
+  Console().SummaryField("fit_status", s.status);
+  Console().SummaryField("run_dir", s.run_dir);
+  Console().SummaryField("wall_time_s", s.wall_time_s);
   if (s.status == "incomplete") {
     std::cerr << "respira: fit interrupted"
               << (interrupt.Requested() ? std::string(" by ") + interrupt.SignalName() : "")
@@ -111,17 +105,11 @@ void AddFitCommand(CLI::App& app, CommandRunner& run) {
                 "Write into a directory holding files respira did not write (they are kept, never deleted)");
   cmd->add_option("--threads", a->threads, "Threads (registration, calibration, simulation)")
       ->capture_default_str();
-  cmd->add_flag("--quiet", a->quiet, "No progress; only errors and the final summary");
-  cmd->add_flag("--log-json", a->log_json,
-                "One JSON object per line on stdout (stage, progress, warning, summary)");
   const std::shared_ptr<CohortArgs> cohort = AddCohortOptions(cmd);
   cmd->callback([a, cohort, &run] {
     if (CohortRequested(*cohort)) {
       if (!a->config.empty())
         throw CLI::ValidationError("fit", "give either CONFIG or --cohort SUBJECTS.csv, not both");
-      // The cohort's own output goes through the console (log.h) in the mode asked for.
-      if (a->quiet) Console().set_mode(LogMode::kQuiet);
-      if (a->log_json) Console().set_mode(LogMode::kJson);
       run = [a, cohort] { return RunCohort(*cohort, a->out); };
       return;
     }

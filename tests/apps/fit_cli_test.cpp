@@ -130,7 +130,9 @@ TEST_F(FitCli, RunsResumesAndLogsJson) {
       ++skipped;
     if (j["event"] == "summary") {
       ++summaries;
-      EXPECT_EQ(j["status"], "completed");
+      EXPECT_EQ(j["status"], "ok");
+      EXPECT_EQ(j["exit_code"], 0);
+      EXPECT_EQ(j["fit_status"], "completed");
     }
   }
   EXPECT_EQ(skipped, 6) << out;
