@@ -37,7 +37,7 @@ if(RESPIRA_FUZZ)
 endif()
 
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel CommonExecutionModel
-  FiltersCore FiltersGeneral FiltersModeling ImagingCore ImagingGeneral IOXML IOLegacy)
+  FiltersCore FiltersGeneral FiltersModeling ImagingCore ImagingGeneral ImagingStencil IOXML IOLegacy)
 respira_data_io_area(vtk PUBLIC_DEPS respira_data_io_common respira_data_io_mesh respira_data_io_nifti
   PRIVATE_DEPS ${VTK_LIBRARIES})
 respira_data_io_area(scene PUBLIC_DEPS respira_data_io_common respira_data_io_mesh respira_data_io_vtk

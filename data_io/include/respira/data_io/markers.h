@@ -98,6 +98,24 @@ MarkerTrajectories ParseC3d(const std::string& bytes, const std::string& name,
                             std::vector<std::string>* warnings = nullptr,
                             C3dReadResult* result = nullptr);
 
+// Writing: a C3D that every reader takes (ezc3d, Vicon, Mokka, ReadC3d):
+// Intel processor type, float points (POINT:SCALE -1), POINT:LABELS,
+// POINT:RATE, POINT:UNITS, POINT:FRAMES, no analog data. A missing sample is
+// written as residual -1 (coordinates 0), a measured one with residual
+// `residual_measured`. The first frame is start_time_s * rate_hz + 1, so that
+// ReadC3d gives back start_time_s. At most 255 points and 65535 frames (the
+// header's 16-bit words); a measured sample must be finite. Bad input throws
+// IoError naming the file and the field.
+struct C3dWriteOptions {
+  LengthUnit unit = LengthUnit::kMillimetre;  // POINT:UNITS and the stored numbers
+  double residual_measured = 0.0;             // residual of a measured sample, >= 0
+  bool IsValid(std::string* error) const;
+};
+std::string SerializeC3d(const MarkerTrajectories& m, const std::string& name,
+                         const C3dWriteOptions& options = {});
+// Writes the file atomically.
+void WriteC3d(const std::string& path, const MarkerTrajectories& m, const C3dWriteOptions& options = {});
+
 // ---------------------------------------------------------------- TRC
 
 // Reads OpenSim's TRC: line 1 "PathFileType ...", line 2 the keys (DataRate,
