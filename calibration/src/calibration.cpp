@@ -359,6 +359,7 @@ void Calibration::Impl::PlanData() {
         it.coefficients.push_back(c);
       }
       it.sigma = d.sigma;
+      it.relative = d.relative;
       for (Eigen::Index i = 0; i < d.time_s.size(); ++i) {
         const double t = d.time_s(i) + data_origin_s;
         if (t < -1e-12 || t > config.duration_s * (1 + 1e-12))

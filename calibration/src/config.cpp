@@ -91,7 +91,7 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
   n.ExpectObject();
   const std::string kind = n.Required("kind").String();
   if (kind == "monitor") {
-    n.Keys({"kind", "name", "file", "columns", "measured", "sigma"});
+    n.Keys({"kind", "name", "file", "columns", "measured", "sigma", "relative"});
     d.kind = DataKind::kMonitor;
   } else if (kind == "loop") {
     n.Keys({"kind", "name", "file", "x", "y", "sigma_x", "sigma_y"});
@@ -117,6 +117,7 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
   };
   if (d.kind == DataKind::kMonitor) {
     d.sigma = n.Required("sigma").Positive();
+    if (auto r = n.Optional("relative")) d.relative = r->Bool();
     const Node cols = n.Required("columns");
     cols.ExpectObject();
     if (cols.json().empty()) cols.Fail("at least one column is required");

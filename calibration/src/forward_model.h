@@ -40,6 +40,7 @@ struct ResidualPlan {
   std::vector<double> coefficients;
   std::vector<double> sim_time_s, measured;
   double sigma = 1.0;
+  bool relative = false;  // changes from the first sample (DataItem::relative)
   // loop: r_i = distance of (x_i / sx, y_i / sy) to the simulated closed
   // polyline (q_x / sx, q_y / sy) over the steps loop_steps
   int qx = 0, qy = 0;
@@ -174,12 +175,25 @@ template <typename T>
 void ItemResiduals(const ResidualPlan& it, const Recording<T>& rec, double dt, std::vector<T>* r,
                    std::vector<double>* simulated) {
   if (it.kind == DataKind::kMonitor) {
-    for (size_t i = 0; i < it.measured.size(); ++i) {
+    auto at = [&](size_t i) {
       T y = T(0);
       for (size_t k = 0; k < it.quantities.size(); ++k)
         y += T(it.coefficients[k]) * AtTime(rec, dt, it.sim_time_s[i], it.quantities[k]);
-      r->push_back((y - T(it.measured[i])) / T(it.sigma));
-      if (simulated) simulated->push_back(sim::ValueOf(y));
+      return y;
+    };
+    // Relative: a free offset, profiled out: the simulated curve is shifted
+    // by the mean of measured - simulated (the least-squares offset, carrying
+    // its derivative), so that only the curve's shape counts.
+    std::vector<T> y(it.measured.size());
+    T shift = T(0);
+    for (size_t i = 0; i < y.size(); ++i) {
+      y[i] = at(i);
+      if (it.relative) shift += (T(it.measured[i]) - y[i]) / T(static_cast<double>(y.size()));
+    }
+    for (size_t i = 0; i < it.measured.size(); ++i) {
+      y[i] += shift;
+      r->push_back((y[i] - T(it.measured[i])) / T(it.sigma));
+      if (simulated) simulated->push_back(sim::ValueOf(y[i]));
     }
     return;
   }

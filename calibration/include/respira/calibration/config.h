@@ -74,6 +74,12 @@ struct DataItem {
   // monitor
   std::vector<std::pair<std::string, double>> columns;  // monitors.csv column -> coefficient
   double sigma = 0.0;                                   // in the unit of the columns
+  // Fit the curve's shape, not its level: the simulated curve is shifted by
+  // the mean of measured - simulated (a free offset, profiled out). For
+  // curves whose zero is arbitrary, as a spirometer's volume, or a lung
+  // volume whose rest value a registered model knows only to within the tidal
+  // volume.
+  bool relative = false;
   Eigen::VectorXd time_s;                               // measured times (data clock)
   Eigen::VectorXd measured;                             // measured values of the combination, SI
   // loop
