@@ -83,6 +83,7 @@ find_package(CLI11 REQUIRED)
 
 add_subdirectory(registration)
 add_subdirectory(calibration)
+add_subdirectory(pipeline)
 if(RESPIRA_BUILD_APPS)
   add_subdirectory(apps)
 endif()

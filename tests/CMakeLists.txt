@@ -35,6 +35,11 @@ if(TARGET respira_registration_tests AND TARGET respira)
   add_dependencies(respira_registration_tests respira)
 endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
+respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
+# The pipeline tests run the respira program (import-mri, demo).
+if(TARGET respira_pipeline_tests AND TARGET respira)
+  add_dependencies(respira_pipeline_tests respira)
+endif()
 # Command-line tests run the built program; they need it built first.
 respira_test_folder(respira_apps_tests ${CMAKE_CURRENT_SOURCE_DIR}/apps respira::data_io)
 if(TARGET respira_apps_tests AND TARGET respira)

@@ -19,5 +19,6 @@ void AddImportMriCommand(CLI::App& app, CommandRunner& run);  // import_mri.cpp
 void AddCalibrateCommand(CLI::App& app, CommandRunner& run);  // calibrate.cpp
 void AddExportCommand(CLI::App& app, CommandRunner& run);     // export.cpp
 void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
+void AddDemoCommand(CLI::App& app, CommandRunner& run);       // demo.cpp
 
 }  // namespace respira::apps
