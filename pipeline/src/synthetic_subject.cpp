@@ -215,8 +215,6 @@ bool SyntheticSubjectOptions::IsValid(std::string* error) const {
   if (!positive(warp_length_mm)) return fail("warp_length_mm: must be > 0");
   if (!positive(diaphragm_k_N_per_m) || !positive(wall_k_N_per_m) || !positive(damping_time_s))
     return fail("truth parameters: must be > 0");
-  if (!(std::abs(diaphragm_k_mesh_exponent) <= 4))
-    return fail("diaphragm_k_mesh_exponent: must be in [-4, 4]");
   if (markers < 3 || markers > 255) return fail("markers: must be in 3..255 (a C3D holds 255)");
   if (!positive(marker_rate_hz)) return fail("marker_rate_hz: must be > 0");
   if (!(marker_sigma_mm >= 0)) return fail("marker_sigma_mm: must be >= 0");
@@ -268,9 +266,7 @@ SyntheticSubjectSummary WriteSyntheticSubject(const SyntheticSubjectOptions& o, 
   const phantoms::TrunkPhantom generic =
       phantoms::WriteTrunkPhantom(TrunkFor(o, o.fit_mesh_size_mm), dir + "/generic");
   phantoms::TrunkOptions subject_trunk = TrunkFor(o, o.subject_mesh_size_mm);
-  subject_trunk.diaphragm_k_N_per_m =
-      o.diaphragm_k_N_per_m *
-      std::pow(o.fit_mesh_size_mm / o.subject_mesh_size_mm, o.diaphragm_k_mesh_exponent);
+  subject_trunk.diaphragm_k_N_per_m = o.diaphragm_k_N_per_m;
   subject_trunk.wall_k_N_per_m = o.wall_k_N_per_m;
   subject_trunk.damping_time_s = o.damping_time_s;
   subject_trunk.time_step_s = o.subject_time_step_s;
@@ -545,7 +541,6 @@ SyntheticSubjectSummary WriteSyntheticSubject(const SyntheticSubjectOptions& o, 
         {"fit_nodes", out.generic_nodes},
         {"subject_nodes", out.subject_nodes}}},
       {"time_steps_s", {{"fit", o.fit_time_step_s}, {"subject", dt}}},
-      {"subject_diaphragm_k_N_per_m_per_segment", subject_trunk.diaphragm_k_N_per_m},
       {"breath",
        {{"period_s", o.period_s}, {"contraction_s", o.contraction_s}, {"relaxation_s", o.relaxation_s}}},
       {"noise",

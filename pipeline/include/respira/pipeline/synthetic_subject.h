@@ -73,16 +73,11 @@ struct SyntheticSubjectOptions {
   double warp_length_mm = 150.0;
   // The truth of the fitted parameters (the generic model has the trunk
   // phantom's defaults: 200 N/m, 3000 N/m, 0.2 s).
-  // Contraction stiffness per fibre segment, in the FIT's discretisation.
-  // A per-segment stiffness is not a continuum quantity: the same body meshed
-  // finer needs stiffer segments. The subject's own segments get
-  // diaphragm_k_N_per_m * (fit_mesh_size_mm / subject_mesh_size_mm)^exponent;
-  // the exponent 1.5 was measured (2026-12-15, 1 s breath): the 20 mm trunk
-  // reproduces the 16.5 mm trunk at k = 240 N/m with k = 181 N/m (240 / 181 =
-  // (20 / 16.5)^1.47), while the wall stiffness (a total) and the damping (per
-  // node mass) came back within 2% and 7% without any such factor.
+  // Contraction stiffness per fibre segment. A per-segment stiffness is not
+  // a continuum quantity, so the same value on the subject's finer mesh is
+  // not quite the same body: measured (2026-12-15, 1 s breath) the 20 mm fit
+  // comes back 7% low on the registered subject (222.6 for 240 N/m).
   double diaphragm_k_N_per_m = 240.0;
-  double diaphragm_k_mesh_exponent = 1.5;
   double wall_k_N_per_m = 3600.0;  // all abdominal wall LAFs together
   double damping_time_s = 0.16;    // the fit sees it as a damping factor 0.2 / 0.16 = 1.25
   // Markers.
