@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
   respira::apps::AddCalibrateCommand(app, run);
   respira::apps::AddExportCommand(app, run);
   respira::apps::AddRegisterCommand(app, run);
+  respira::apps::AddReportCommand(app, run);
+  respira::apps::AddFitCommand(app, run);
   respira::apps::AddDemoCommand(app, run);
   try {
     app.parse(argc, argv);
