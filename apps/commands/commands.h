@@ -21,5 +21,6 @@ void AddExportCommand(CLI::App& app, CommandRunner& run);     // export.cpp
 void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
 void AddReportCommand(CLI::App& app, CommandRunner& run);     // report.cpp
 void AddFitCommand(CLI::App& app, CommandRunner& run);        // fit.cpp
+void AddDemoCommand(CLI::App& app, CommandRunner& run);       // demo.cpp
 
 }  // namespace respira::apps
