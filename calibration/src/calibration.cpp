@@ -18,6 +18,7 @@
 #include "respira/data_io/error.h"
 #include "respira/data_io/scene.h"
 #include "respira/data_io/simulation_output.h"
+#include "respira/registration/placement.h"
 #include "scene/json_node.h"
 #include "scene_pointer.h"
 
@@ -88,7 +89,7 @@ struct Calibration::Impl {
 
   Json SceneAt(const std::vector<double>& p) const {
     Json j = scene_json;
-    for (size_t k = 0; k < targets.size(); ++k)
+    for (size_t k = 0; k < targets.size(); ++k)  // (a fitted time offset has no targets)
       for (size_t t = 0; t < targets[k].size(); ++t) {
         const Json::json_pointer ptr(targets[k][t]);
         j[ptr] = config.parameters[k].mode == ParameterMode::kValue ? p[k] : originals[k][t] * p[k];
@@ -134,8 +135,9 @@ struct Calibration::Impl {
     if (!ok) return false;
     std::vector<double> rr;
     if (simulated) simulated->clear();
+    const double offset = plan.time_offset_parameter >= 0 ? p[plan.time_offset_parameter] : 0.0;
     for (const ResidualPlan& it : plan.items)
-      ItemResiduals(it, *out, plan.options.time_step_s, &rr, simulated);
+      ItemResiduals(it, *out, plan.options.time_step_s, offset, &rr, simulated);
     *r = Eigen::Map<Eigen::VectorXd>(rr.data(), static_cast<Eigen::Index>(rr.size()));
     return true;
   }
@@ -162,6 +164,11 @@ struct Calibration::Impl {
         ++jet_runs;
         jet_wall += Seconds(t0);
         if (!cache.ok) return cache;
+      }
+      // A non-finite derivative would poison the solver and the covariance.
+      if (!cache.J.allFinite()) {
+        cache.ok = false;
+        cache.why = "a derivative of the residuals is not finite";
       }
       return cache;
     }
@@ -192,6 +199,11 @@ void Calibration::Impl::ResolveParameters() {
   for (const ParameterSpec& s : config.parameters) {
     std::vector<std::string> all;
     std::vector<double> values;
+    if (s.target == ParameterTarget::kTimeOffset) {
+      targets.emplace_back();
+      originals.emplace_back();
+      continue;
+    }
     for (size_t k = 0; k < s.pointers.size(); ++k) {
       std::string why;
       const std::vector<std::string> hits = ResolvePointer(scene_json, s.pointers[k], &why);
@@ -231,6 +243,11 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
   const std::vector<double> start = Starts();
   for (int j = 0; j < n(); ++j) {
     const ParameterSpec& s = config.parameters[j];
+    if (s.target == ParameterTarget::kTimeOffset) {
+      plan.time_offset_parameter = j;
+      map.labels[j].push_back("the offset of the data's clock (s)");
+      continue;
+    }
     const double far = (s.upper - s.start) >= (s.start - s.lower) ? s.upper : s.lower;
     const double p1 = s.start + 0.3 * (far - s.start), p2 = s.start + 0.6 * (far - s.start);
     std::vector<double> q1 = start, q2 = start;
@@ -349,9 +366,94 @@ void Calibration::Impl::PlanData() {
     plan.quantities.push_back(q);
     return static_cast<int>(plan.quantities.size()) - 1;
   };
+  // A data time t (data clock) is simulation time t + origin + offset; with
+  // a fitted offset every offset within its bounds must stay in the run.
+  double offset_lo = 0.0, offset_hi = 0.0;
+  for (const ParameterSpec& s : config.parameters)
+    if (s.target == ParameterTarget::kTimeOffset) offset_lo = s.lower, offset_hi = s.upper;
+  auto sim_time = [&](double t_data, const std::string& field, const std::string& what) {
+    const double t = t_data + data_origin_s;
+    if (t + offset_lo < -1e-12 || t + offset_hi > config.duration_s * (1 + 1e-12))
+      throw IoError(
+          config.source, field,
+          what + ": time " + Fmt(t_data) + " s is simulation time " +
+              (offset_lo == offset_hi ? Fmt(t) : "[" + Fmt(t + offset_lo) + ", " + Fmt(t + offset_hi) + "]") +
+              " s, outside the simulated [0, " + Fmt(config.duration_s) + "] s");
+    return std::clamp(t, -offset_lo, config.duration_s - offset_hi);
+  };
   for (const DataItem& d : config.data) {
     ResidualPlan it;
     it.kind = d.kind;
+    if (d.kind == DataKind::kMarkers) {
+      // The placement map tied to the model (registration's reader and
+      // projection), matched with the file's labels.
+      registration::MarkerMatch match;
+      try {
+        match = registration::MatchMarkers(registration::ResolvePlacement(d.placement, initial), d.markers,
+                                           d.file);
+      } catch (const IoError& e) {
+        throw IoError(config.source, d.field + "/placement", e.what());
+      }
+      for (const registration::MarkerCorrespondence& c : match.markers)
+        for (int a = 0; a < 3; ++a) {
+          Quantity q;
+          q.kind = Quantity::Kind::kSurfacePoint;
+          q.axis = a;
+          q.corners = c.corners;
+          q.weights = c.barycentric;
+          it.quantities.push_back(static_cast<int>(plan.quantities.size()));
+          plan.quantities.push_back(q);
+        }
+      for (int f = 0; f < d.markers.frames(); ++f) {
+        double t = kNaN;  // checked at the frame's first measured sample
+        for (size_t m = 0; m < match.markers.size(); ++m) {
+          const int point = match.point[m];
+          if (!d.markers.valid(f, point)) continue;  // missing samples are skipped
+          if (std::isnan(t))
+            t = sim_time(d.markers.TimeS(f), d.field + "/file", d.file + ": frame " + std::to_string(f));
+          it.sim_time_s.push_back(t);
+          it.marker_of_sample.push_back(static_cast<int>(m));
+          const Eigen::Vector3d x = d.markers.Position(f, point);
+          it.measured.insert(it.measured.end(), {x.x(), x.y(), x.z()});
+        }
+      }
+      if (it.marker_of_sample.empty())
+        throw IoError(config.source, d.field + "/file", d.file + ": no measured sample of a placed marker");
+      it.sigma = d.sigma_m;
+      plan.items.push_back(std::move(it));
+      continue;
+    }
+    if (d.kind == DataKind::kSurface) {
+      const int r = initial.FindRegion(d.region);
+      if (r < 0) {
+        std::string names;
+        for (size_t k = 0; k < initial.regions.size(); ++k)
+          names += (k ? ", " : "") + initial.regions[k].name;
+        throw IoError(config.source, d.field + "/region",
+                      "no region named \"" + d.region + "\" in the scene (regions: " + names + ")");
+      }
+      it.triangles = initial.regions[r].triangles;
+      if (it.triangles.rows() == 0)
+        throw IoError(config.source, d.field + "/region",
+                      "region \"" + d.region + "\" has no triangles to measure a distance to");
+      std::set<sim::Index> vertices(it.triangles.data(), it.triangles.data() + it.triangles.size());
+      it.surface_elements.assign(vertices.begin(), vertices.end());
+      for (sim::Index e : it.surface_elements)
+        for (int a = 0; a < 3; ++a) {
+          Quantity q;
+          q.kind = Quantity::Kind::kElement;
+          q.index = static_cast<int>(e);
+          q.axis = a;
+          it.quantities.push_back(static_cast<int>(plan.quantities.size()));
+          plan.quantities.push_back(q);
+        }
+      it.num_elements_hint = initial.num_elements();
+      it.sim_time_s = {sim_time(d.surface_time_s, d.field + "/time_s", "the surface")};
+      it.points_m = d.points_m.transpose();
+      it.sigma = d.sigma_m;
+      plan.items.push_back(std::move(it));
+      continue;
+    }
     if (d.kind == DataKind::kMonitor) {
       for (const auto& [column, c] : d.columns) {
         it.quantities.push_back(
@@ -360,13 +462,8 @@ void Calibration::Impl::PlanData() {
       }
       it.sigma = d.sigma;
       for (Eigen::Index i = 0; i < d.time_s.size(); ++i) {
-        const double t = d.time_s(i) + data_origin_s;
-        if (t < -1e-12 || t > config.duration_s * (1 + 1e-12))
-          throw IoError(config.source, d.field + "/file",
-                        d.file + ": row " + std::to_string(i + 1) + ": time " + Fmt(d.time_s(i)) +
-                            " s is simulation time " + Fmt(t) + " s, outside the simulated [0, " +
-                            Fmt(config.duration_s) + "] s");
-        it.sim_time_s.push_back(std::clamp(t, 0.0, config.duration_s));
+        it.sim_time_s.push_back(
+            sim_time(d.time_s(i), d.field + "/file", d.file + ": row " + std::to_string(i + 1)));
         it.measured.push_back(d.measured(i));
       }
     } else {
@@ -414,12 +511,19 @@ void Calibration::Impl::ChooseTimeStep() {
   plan.options.monitor_every_n_steps = 0;
   plan.record.assign(steps + 1, 0);
   const double h = plan.options.time_step_s;
+  // The steps around every data time; with a fitted offset, every step its
+  // bounds can reach.
+  double offset_lo = 0.0, offset_hi = 0.0;
+  for (const ParameterSpec& s : config.parameters)
+    if (s.target == ParameterTarget::kTimeOffset) offset_lo = s.lower, offset_hi = s.upper;
   for (ResidualPlan& it : plan.items) {
-    if (it.kind == DataKind::kMonitor) {
+    if (it.kind != DataKind::kLoop) {
       for (double t : it.sim_time_s) {
-        const int64_t k = std::clamp<int64_t>(static_cast<int64_t>(std::floor(t / h)), 0, steps);
-        plan.record[k] = 1;
-        plan.record[std::min(steps, k + 1)] = 1;
+        const int64_t k0 =
+            std::clamp<int64_t>(static_cast<int64_t>(std::floor((t + offset_lo) / h)), 0, steps);
+        const int64_t k1 =
+            std::clamp<int64_t>(static_cast<int64_t>(std::floor((t + offset_hi) / h)), 0, steps);
+        for (int64_t k = std::max<int64_t>(0, k0 - 1); k <= std::min(steps, k1 + 2); ++k) plan.record[k] = 1;
       }
     } else {
       // The last cycle (the whole run without a period), at most 2000 points.
@@ -822,6 +926,40 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
       sim_at += it.size();
       res.rms = std::sqrt(ss / it.size());
       res.r_squared = tot > 0 ? 1 - ss / tot : kNaN;
+    } else if (it.kind == DataKind::kMarkers) {
+      // One row per measured sample: [time_s, marker, measured x y z, simulated x y z].
+      res.unit = "m";
+      const int samples = static_cast<int>(it.marker_of_sample.size());
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (int i = 0; i < samples; ++i)
+        mean += Eigen::Vector3d(it.measured[3 * i], it.measured[3 * i + 1], it.measured[3 * i + 2]) / samples;
+      double ss = 0, tot = 0;
+      for (int i = 0; i < samples; ++i) {
+        std::vector<double> row = {it.sim_time_s[i] - I.data_origin_s, double(it.marker_of_sample[i])};
+        for (int a = 0; a < 3; ++a) row.push_back(it.measured[3 * i + a]);
+        for (int a = 0; a < 3; ++a) {
+          const double sv = ok1 ? simulated[sim_at + 3 * i + a] : kNaN;
+          row.push_back(sv);
+          ss += (sv - it.measured[3 * i + a]) * (sv - it.measured[3 * i + a]);
+          tot += (it.measured[3 * i + a] - mean(a)) * (it.measured[3 * i + a] - mean(a));
+        }
+        res.rows.push_back(std::move(row));
+      }
+      sim_at += it.size();
+      res.rms = std::sqrt(ss / it.size());
+      res.r_squared = tot > 0 ? 1 - ss / tot : kNaN;
+    } else if (it.kind == DataKind::kSurface) {
+      // One row per measured point: [x, y, z, signed distance to the simulated region] (m).
+      res.unit = "m";
+      double ss = 0;
+      for (int i = 0; i < it.size(); ++i) {
+        const double dist = ok1 ? simulated[sim_at + i] : kNaN;
+        ss += dist * dist;
+        res.rows.push_back({it.points_m(0, i), it.points_m(1, i), it.points_m(2, i), dist});
+      }
+      sim_at += it.size();
+      res.rms = std::sqrt(ss / it.size());
+      res.r_squared = kNaN;  // no variance of a distance to explain
     } else {
       res.unit = "sigma";
       double ss = 0, tot = 0, mx = 0, my = 0;

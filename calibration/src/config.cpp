@@ -6,6 +6,7 @@
 
 #include "respira/data_io/curve.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/mesh_io.h"
 #include "scene/json_node.h"
 
 namespace respira::calibration {
@@ -25,7 +26,19 @@ const char* DerivativesToString(Derivatives d) {
 const char* LossToString(Loss l) {
   return l == Loss::kNone ? "none" : l == Loss::kHuber ? "huber" : "cauchy";
 }
-const char* DataKindToString(DataKind k) { return k == DataKind::kMonitor ? "monitor" : "loop"; }
+const char* DataKindToString(DataKind k) {
+  switch (k) {
+    case DataKind::kMonitor:
+      return "monitor";
+    case DataKind::kLoop:
+      return "loop";
+    case DataKind::kMarkers:
+      return "markers";
+    case DataKind::kSurface:
+      break;
+  }
+  return "surface";
+}
 
 namespace {
 
@@ -96,13 +109,48 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
   } else if (kind == "loop") {
     n.Keys({"kind", "name", "file", "x", "y", "sigma_x", "sigma_y"});
     d.kind = DataKind::kLoop;
-  } else if (kind == "markers" || kind == "surface") {
-    n.Child("kind").Fail("data kind \"" + kind + "\" is not implemented yet (monitor and loop are)");
+  } else if (kind == "markers") {
+    n.Keys({"kind", "name", "file", "placement", "sigma_m"});
+    d.kind = DataKind::kMarkers;
+  } else if (kind == "surface") {
+    n.Keys({"kind", "name", "file", "region", "time_s", "sigma_m"});
+    d.kind = DataKind::kSurface;
   } else {
-    n.Child("kind").Fail("expected monitor or loop, got \"" + kind + "\"");
+    n.Child("kind").Fail("expected monitor, loop, markers or surface, got \"" + kind + "\"");
   }
   if (auto nm = n.Optional("name")) d.name = nm->String();
   d.file = Resolve(base_dir, n.Required("file").String());
+  // Errors of the readers name the data file; say where it was named too.
+  auto read = [&](const Node& where, auto&& reader) {
+    try {
+      return reader();
+    } catch (const IoError& e) {
+      throw IoError(n.file(), where.pointer(), e.what());
+    }
+  };
+  if (d.kind == DataKind::kMarkers) {
+    d.sigma_m = n.Required("sigma_m").Positive();
+    const Node placement = n.Required("placement");
+    const std::string map_file = Resolve(base_dir, placement.String());
+    d.placement = read(placement, [&] { return registration::ReadPlacementMap(map_file); });
+    d.markers = read(n.Child("file"), [&] { return data_io::ReadMarkers(d.file); });
+    if (d.markers.frames() < 1) n.Child("file").Fail(d.file + ": no frames");
+    if (d.markers.frames() > 1 && !(d.markers.rate_hz > 0))
+      n.Child("file").Fail(d.file + ": the sampling rate must be positive to time the frames");
+    return d;
+  }
+  if (d.kind == DataKind::kSurface) {
+    d.sigma_m = n.Required("sigma_m").Positive();
+    d.region = n.Required("region").String();
+    d.surface_time_s = n.Required("time_s").Number();
+    const data_io::Mesh mesh = read(n.Child("file"), [&] { return data_io::ReadMesh(d.file).InMetres(); });
+    if (mesh.V.rows() < 1) n.Child("file").Fail(d.file + ": the surface has no points");
+    if (mesh.V.rows() > 1000000)
+      n.Child("file").Fail(d.file + ": " + std::to_string(mesh.V.rows()) +
+                           " points is more than a calibration takes (10^6); decimate the surface");
+    d.points_m = mesh.V;
+    return d;
+  }
   data_io::Curve curve;
   try {
     curve = data_io::ReadCurveCsv(d.file);
@@ -206,7 +254,33 @@ CalibrationConfig ParseCalibrationConfig(const std::string& json_text, const std
     a->Keys({"warm_up_cycles", "time_offset_s"});
     if (auto w = a->Optional("warm_up_cycles"))
       c.alignment.warm_up_cycles = static_cast<int>(w->Integer(0, 1000));
-    if (auto t = a->Optional("time_offset_s")) c.alignment.time_offset_s = t->Number();
+    if (auto t = a->Optional("time_offset_s")) {
+      if (t->json().is_object()) {
+        // Fitted: a parameter of the fit (identity transform, seconds).
+        t->Keys({"start", "lower", "upper"});
+        ParameterSpec p;
+        p.name = "time_offset_s";
+        p.pointer_field = t->pointer();
+        p.transform = Transform::kIdentity;
+        p.target = ParameterTarget::kTimeOffset;
+        p.start = t->Required("start").Number();
+        p.lower = t->Required("lower").Number();
+        p.upper = t->Required("upper").Number();
+        if (!(p.lower < p.upper))
+          t->Fail("lower (" + Node::Format(p.lower) + ") must be below upper (" + Node::Format(p.upper) +
+                  ")");
+        if (!(p.start >= p.lower && p.start <= p.upper))
+          t->Child("start").Fail("the start " + Node::Format(p.start) + " is outside the bounds [" +
+                                 Node::Format(p.lower) + ", " + Node::Format(p.upper) + "]");
+        for (const ParameterSpec& q : c.parameters)
+          if (q.name == p.name)
+            t->Fail("a scene parameter is already called \"time_offset_s\", the name of the fitted offset");
+        c.parameters.push_back(p);
+        c.alignment.fit_time_offset = true;
+      } else {
+        c.alignment.time_offset_s = t->Number();
+      }
+    }
   }
   return c;
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "parameter_map.h"
+#include "respira/sim/contact.h"
 #include "respira/sim/simulator.h"
 
 namespace respira::calibration {
@@ -24,12 +25,16 @@ struct Quantity {
     kRegionVolume,
     kCentroid,
     kKineticEnergy,
-    kTracked
+    kTracked,
+    kElement,       // x(axis, index): a vertex of a surface item's region
+    kSurfacePoint,  // sum_k weights_k x(axis, corners_k): a placed marker's model point
   };
   Kind kind = Kind::kCompartmentVolume;
   int index = 0;
   int axis = 0;
-  std::string column;
+  std::array<sim::Index, 3> corners{};
+  Eigen::Vector3d weights = Eigen::Vector3d::Zero();
+  std::string column;  // monitors.csv column (monitor and loop items)
 };
 
 // A data item in terms of quantities and steps.
@@ -46,11 +51,36 @@ struct ResidualPlan {
   std::vector<int64_t> loop_steps;
   std::vector<double> x, y;
   double sigma_x = 1.0, sigma_y = 1.0;
-  int size() const { return static_cast<int>(kind == DataKind::kMonitor ? measured.size() : x.size()); }
+  // markers: per measured sample s, quantities[3 marker_of_sample[s] + axis]
+  // at sim_time_s[s] against measured[3 s + axis]; r = (sim - measured) / sigma.
+  std::vector<int> marker_of_sample;
+  // surface: the region's triangles (global indices) and elements, element
+  // surface_elements[i] axis a being quantity quantities[3 i + a]; the
+  // measured points (3 by #P) at sim_time_s[0]; r = signed distance / sigma.
+  sim::Triangles triangles;
+  std::vector<sim::Index> surface_elements;
+  Eigen::Matrix3Xd points_m;
+  sim::Index num_elements_hint = 0;  // columns of the positions the triangles index
+  int size() const {
+    switch (kind) {
+      case DataKind::kMonitor:
+        return static_cast<int>(measured.size());
+      case DataKind::kLoop:
+        return static_cast<int>(x.size());
+      case DataKind::kMarkers:
+        return static_cast<int>(3 * marker_of_sample.size());
+      case DataKind::kSurface:
+        break;
+    }
+    return static_cast<int>(points_m.cols());
+  }
 };
 
 struct RunPlan {
   sim::SimulationOptions options;  // the fit's fixed time step and duration
+  // The parameter that is the fitted time offset (s, added to every data
+  // time: alignment.time_offset_s fitted), or -1.
+  int time_offset_parameter = -1;
   std::vector<Quantity> quantities;
   std::vector<uint8_t> record;  // per step 0..total: record the quantities there
   std::vector<ResidualPlan> items;
@@ -82,6 +112,11 @@ T Evaluate(const Quantity& q, const sim::Simulator<T>& s) {
       for (sim::Index i : e) c += m.x(q.axis, i);
       return c / T(static_cast<double>(std::max<size_t>(1, e.size())));
     }
+    case Quantity::Kind::kElement:
+      return m.x(q.axis, q.index);
+    case Quantity::Kind::kSurfacePoint:
+      return T(q.weights(0)) * m.x(q.axis, q.corners[0]) + T(q.weights(1)) * m.x(q.axis, q.corners[1]) +
+             T(q.weights(2)) * m.x(q.axis, q.corners[2]);
     case Quantity::Kind::kTracked:
       break;
   }
@@ -126,16 +161,19 @@ bool RunForward(const sim::Model<T>& initial, const ParameterMap& map, const Run
 }
 
 // The monitored quantity q at simulation time t (linear in time between the
-// recorded steps around it).
-template <typename T>
-T AtTime(const Recording<T>& r, double dt, double t_s, int q) {
-  const double f = t_s / dt;
-  int64_t k = static_cast<int64_t>(std::floor(f));
+// recorded steps k and k + 1 around it; the steps k - 1 .. k + 2 must be
+// recorded: t / dt of a Jet is t * (1 / dt), which may round to the next
+// integer where the double quotient does not). t may carry a derivative (a fitted time offset): dq/dt is then
+// the slope between the two steps, the forward one at a step itself (the
+// backward one at the last step), so that it is never dropped.
+template <typename T, typename Time>
+T AtTime(const Recording<T>& r, double dt, const Time& t_s, int q) {
+  const Time f = t_s / dt;
   const int64_t last = static_cast<int64_t>(r.row_of_step.size()) - 1;
-  k = std::clamp<int64_t>(k, 0, last);
-  const double w = f - static_cast<double>(k);
-  if (k == last || w <= 1e-12) return r.at(k, q);
-  return T(1 - w) * r.at(k, q) + T(w) * r.at(k + 1, q);
+  if (last == 0) return r.at(0, q);
+  const int64_t k = std::clamp<int64_t>(static_cast<int64_t>(std::floor(sim::ValueOf(f))), 0, last - 1);
+  const Time w = f - static_cast<double>(k);
+  return (Time(1) - w) * r.at(k, q) + w * r.at(k + 1, q);
 }
 
 // Distance from point (px, py) to the closed polyline (xs, ys); also the
@@ -168,18 +206,70 @@ T DistanceToClosedCurve(const std::vector<T>& xs, const std::vector<T>& ys, doub
   return best > 0 ? sqrt(best_d2) : T(0);
 }
 
-// Residuals of item `it` (whitened), appended to *r; the simulated values
-// (monitor: one per row; loop: the closest point, 2 per row) to *simulated.
+// Signed distance from p to the simulated surface (the region's triangles
+// at positions x): the closest point is found on the values (a BVH,
+// sim::SurfaceSearch), its barycentric coordinates then held fixed, so that
+// the derivative flows through the simulated vertices. By the envelope
+// theorem this is the derivative of the distance itself wherever the closest
+// point is unique. On a face the distance is along the face normal (smooth
+// through 0); on an edge or a vertex it is |p - q| signed by the
+// pseudo-normal.
 template <typename T>
-void ItemResiduals(const ResidualPlan& it, const Recording<T>& rec, double dt, std::vector<T>* r,
-                   std::vector<double>* simulated) {
+T SignedDistanceToSurface(const sim::SurfaceSearch& search, const sim::Matrix3X<T>& x,
+                          const Eigen::Vector3d& p) {
+  const sim::ClosestFeature f = search.Closest(p);
+  const auto tri = search.triangles().row(f.triangle);
+  sim::Vec3<T> q = sim::Vec3<T>::Zero();
+  for (int c = 0; c < 3; ++c) q += T(f.barycentric(c)) * x.col(tri(c));
+  const sim::Vec3<T> d = p.cast<T>() - q;
+  if (f.kind == sim::FeatureKind::kFace || !(f.distance_m > 0)) {
+    const sim::Vec3<T> n = (x.col(tri(1)) - x.col(tri(0))).cross(x.col(tri(2)) - x.col(tri(0)));
+    return n.dot(d) / sim::Sqrt(n.squaredNorm());
+  }
+  const double side = search.PseudoNormal(f).dot(p - f.point) >= 0 ? 1.0 : -1.0;
+  return T(side) * sim::Sqrt(d.squaredNorm());
+}
+
+// Residuals of item `it` (whitened), appended to *r; the simulated values
+// (monitor: one per row; loop: the closest point, 2 per row; markers: one
+// per residual; surface: the signed distance, one per point) to *simulated.
+// offset_s: the data clock's offset (0 unless fitted).
+template <typename T>
+void ItemResiduals(const ResidualPlan& it, const Recording<T>& rec, double dt, const T& offset_s,
+                   std::vector<T>* r, std::vector<double>* simulated) {
   if (it.kind == DataKind::kMonitor) {
     for (size_t i = 0; i < it.measured.size(); ++i) {
+      const T t = T(it.sim_time_s[i]) + offset_s;
       T y = T(0);
       for (size_t k = 0; k < it.quantities.size(); ++k)
-        y += T(it.coefficients[k]) * AtTime(rec, dt, it.sim_time_s[i], it.quantities[k]);
+        y += T(it.coefficients[k]) * AtTime(rec, dt, t, it.quantities[k]);
       r->push_back((y - T(it.measured[i])) / T(it.sigma));
       if (simulated) simulated->push_back(sim::ValueOf(y));
+    }
+    return;
+  }
+  if (it.kind == DataKind::kMarkers) {
+    for (size_t s = 0; s < it.marker_of_sample.size(); ++s) {
+      const T t = T(it.sim_time_s[s]) + offset_s;
+      for (int a = 0; a < 3; ++a) {
+        const T y = AtTime(rec, dt, t, it.quantities[3 * it.marker_of_sample[s] + a]);
+        r->push_back((y - T(it.measured[3 * s + a])) / T(it.sigma));
+        if (simulated) simulated->push_back(sim::ValueOf(y));
+      }
+    }
+    return;
+  }
+  if (it.kind == DataKind::kSurface) {
+    const T t = T(it.sim_time_s[0]) + offset_s;
+    sim::Matrix3X<T> x = sim::Matrix3X<T>::Zero(3, it.num_elements_hint);
+    for (size_t i = 0; i < it.surface_elements.size(); ++i)
+      for (int a = 0; a < 3; ++a) x(a, it.surface_elements[i]) = AtTime(rec, dt, t, it.quantities[3 * i + a]);
+    sim::SurfaceSearch search;
+    search.Build(x, it.triangles);
+    for (Eigen::Index i = 0; i < it.points_m.cols(); ++i) {
+      const T d = SignedDistanceToSurface(search, x, it.points_m.col(i));
+      r->push_back(d / T(it.sigma));
+      if (simulated) simulated->push_back(sim::ValueOf(d));
     }
     return;
   }
@@ -207,7 +297,9 @@ bool AllResiduals(const sim::Model<T>& initial, const ParameterMap& map, const R
   if (!RunForward(initial, map, plan, p, &rec, why)) return false;
   r->clear();
   if (simulated) simulated->clear();
-  for (const ResidualPlan& it : plan.items) ItemResiduals(it, rec, plan.options.time_step_s, r, simulated);
+  const T offset = plan.time_offset_parameter >= 0 ? p[plan.time_offset_parameter] : T(0);
+  for (const ResidualPlan& it : plan.items)
+    ItemResiduals(it, rec, plan.options.time_step_s, offset, r, simulated);
   return true;
 }
 

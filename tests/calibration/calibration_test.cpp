@@ -15,6 +15,8 @@
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/error.h"
+#include "respira/data_io/markers.h"
+#include "respira/data_io/mesh_io.h"
 
 namespace respira::calibration {
 #include <unistd.h>
@@ -428,6 +430,195 @@ TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
             2)
       << out;
   EXPECT_NE(out.find("missing.json"), std::string::npos) << out;
+}
+
+// ---------------------------------------------------------------- markers and surfaces
+
+// A placement map putting `labels[i]` at vertex `vertices[i]` of `region`.
+void WritePlacement(const std::string& path, const std::string& region, const std::vector<int>& vertices) {
+  Json markers = Json::array();
+  for (size_t i = 0; i < vertices.size(); ++i)
+    markers.push_back({{"label", "M" + std::to_string(i)}, {"region", region}, {"vertex", vertices[i]}});
+  WriteText(path,
+            Json({{"format", "respira-marker-placement"}, {"version", 1}, {"markers", markers}}).dump(1));
+}
+
+// Marker trajectories M0.. at times t (metres), from a frames x (3 points)
+// matrix; NaN entries are missing samples.
+data_io::MarkerTrajectories Trajectories(int points, const std::vector<double>& t,
+                                         const Eigen::MatrixXd& xyz) {
+  data_io::MarkerTrajectories m;
+  m.Resize(static_cast<int>(t.size()), points);
+  m.labels.resize(points);
+  for (int i = 0; i < points; ++i) m.labels[i] = "M" + std::to_string(i);
+  m.start_time_s = t.front();
+  m.rate_hz = t.size() > 1 ? (t.size() - 1) / (t.back() - t.front()) : 0.0;
+  for (int f = 0; f < m.frames(); ++f)
+    for (int i = 0; i < points; ++i) {
+      const Eigen::Vector3d p = xyz.block<1, 3>(f, 3 * i).transpose();
+      if (p.allFinite()) m.Set(f, i, p);
+    }
+  return m;
+}
+
+// The simulated model points of a placement at times t (frames x 3 points),
+// at parameters p: Residuals of a markers item against zeros with sigma 1.
+Eigen::MatrixXd SimulatedMarkers(const std::string& dir, const std::string& placement, int points,
+                                 const std::vector<double>& t, double duration_s,
+                                 const std::vector<Param>& params, const std::vector<double>& p) {
+  data_io::WriteMarkerCsv(dir + "/zero_markers.csv",
+                          Trajectories(points, t, Eigen::MatrixXd::Zero(t.size(), 3 * points)));
+  const Json data = Json::array(
+      {{{"kind", "markers"}, {"file", "zero_markers.csv"}, {"placement", placement}, {"sigma_m", 1.0}}});
+  Calibration fit(Config(dir, ConfigJson(TrunkScene(), duration_s, params, data)));
+  Eigen::VectorXd r;
+  EXPECT_TRUE(fit.Residuals(p, Derivatives::kCentral, &r, nullptr));
+  EXPECT_EQ(r.size(), static_cast<Eigen::Index>(3 * points * t.size()));
+  Eigen::MatrixXd xyz(t.size(), 3 * points);
+  for (size_t f = 0; f < t.size(); ++f) xyz.row(f) = r.segment(3 * points * f, 3 * points).transpose();
+  return xyz;
+}
+
+// Every 7th vertex of the skin: points over the chest and the abdomen.
+std::vector<int> SkinVertices() {
+  const data_io::Mesh skin =
+      data_io::ReadMesh(fs::path(TrunkScene()).parent_path().string() + "/" +
+                        Json::parse(std::ifstream(TrunkScene()))["regions"][std::size_t{30}]["mesh"]["file"]
+                            .get<std::string>());
+  std::vector<int> v;
+  for (int i = 0; i < skin.V.rows(); i += 7) v.push_back(i);
+  return v;
+}
+
+TEST(Calibration, TwinTrunkRecoversFromSkinMarkersWithMissingSamplesSkipped) {
+  // Skin markers (every 7th vertex of the skin layer) every 0.05 s of the
+  // twin at the truth, as a marker CSV; marker M0 occluded in frames 5..9.
+  // Noise-free, every parameter from 2x / 0.5x: recovery within 1%.
+  const std::string dir = TestDir("twin_markers");
+  ASSERT_EQ(Json::parse(std::ifstream(TrunkScene()))["regions"][std::size_t{30}]["name"], "skin");
+  const std::vector<int> vertices = SkinVertices();
+  const int points = static_cast<int>(vertices.size());
+  WritePlacement(dir + "/placement.json", "skin", vertices);
+  const std::vector<double> t = Times(0.0, 1.0, 21);
+  Eigen::MatrixXd xyz = SimulatedMarkers(dir, "placement.json", points, t, 1.0, TrunkParams(kTruth), kTruth);
+  for (int f = 5; f < 10; ++f) xyz.block<1, 3>(f, 0).setConstant(std::nan(""));
+  data_io::WriteMarkerCsv(dir + "/markers.csv", Trajectories(points, t, xyz));
+  const Json data = Json::array(
+      {{{"kind", "markers"}, {"file", "markers.csv"}, {"placement", "placement.json"}, {"sigma_m", 1e-4}}});
+  Json c = ConfigJson(TrunkScene(), 1.0, TrunkParams(kStart), data);
+  c["solver"] = {{"max_iterations", 25}};
+  Calibration fit(Config(dir, c));
+  EXPECT_EQ(fit.num_residuals(), 3 * (points * 21 - 5)) << "missing samples are skipped";
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  for (size_t j = 0; j < kTruth.size(); ++j)
+    EXPECT_NEAR(s.parameters[j].value / kTruth[j], 1.0, 0.01) << s.parameters[j].name;
+  EXPECT_LT(s.data[0].rms, 1e-6) << "m";
+  EXPECT_EQ(s.data[0].rows.size(), static_cast<size_t>(points * 21 - 5));
+}
+
+// The twin's diaphragm at data time t_s: its triangles' centroids (on the
+// simulated surface at the truth), through vertex markers.
+Eigen::MatrixX3d DomeCentroids(const std::string& dir, double t_s, double duration_s,
+                               const std::vector<Param>& params, const std::vector<double>& truth) {
+  const Json scene = Json::parse(std::ifstream(TrunkScene()));
+  std::string mesh_file;
+  for (const Json& r : scene["regions"])
+    if (r["name"] == "diaphragm") mesh_file = r["mesh"]["file"].get<std::string>();
+  const data_io::Mesh dome =
+      data_io::ReadMesh(fs::path(TrunkScene()).parent_path().string() + "/" + mesh_file);
+  std::vector<int> all(dome.V.rows());
+  for (int i = 0; i < dome.V.rows(); ++i) all[i] = i;
+  WritePlacement(dir + "/dome_placement.json", "diaphragm", all);
+  const Eigen::MatrixXd x = SimulatedMarkers(dir, "dome_placement.json", static_cast<int>(all.size()), {t_s},
+                                             duration_s, params, truth);
+  Eigen::MatrixX3d c(dome.F.rows(), 3);
+  for (Eigen::Index f = 0; f < dome.F.rows(); ++f) {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) p += x.block<1, 3>(0, 3 * dome.F(f, k)).transpose() / 3;
+    c.row(f) = p.transpose();
+  }
+  return c;
+}
+
+TEST(Calibration, TwinTrunkRecoversTheDiaphragmFromADomeSurface) {
+  // The dome at peak inspiration (t = 0.2 s) as a point cloud: its faces'
+  // centroids at the truth. Exact derivatives of the point-to-surface
+  // distances match central differences; the contraction stiffness and the
+  // damping are recovered from 2x / 0.5x within 1%.
+  const std::string dir = TestDir("twin_dome");
+  const std::vector<Param> truth_params = {TrunkParams(kTruth)[0], TrunkParams(kTruth)[2]};
+  const std::vector<double> truth = {kTruth[0], kTruth[2]};
+  data_io::Mesh cloud;
+  cloud.V = DomeCentroids(dir, 0.2, 0.25, truth_params, truth);
+  data_io::WriteMesh(dir + "/dome_t0.2s.ply", cloud);
+  const Json data = Json::array({{{"kind", "surface"},
+                                  {"file", "dome_t0.2s.ply"},
+                                  {"region", "diaphragm"},
+                                  {"time_s", 0.2},
+                                  {"sigma_m", 1e-3}}});
+  const std::vector<Param> params = {TrunkParams({400, 1, 2, 1})[0], TrunkParams({400, 1, 2, 1})[2]};
+  Calibration fit(Config(dir, ConfigJson(TrunkScene(), 0.25, params, data)));
+  EXPECT_EQ(fit.num_residuals(), cloud.V.rows());
+  Eigen::VectorXd r0;
+  ASSERT_TRUE(fit.Residuals(truth, Derivatives::kCentral, &r0, nullptr));
+  // On the simulated dome to the marker CSV's precision (its nanometre digits): 1e-5 sigma = 10 nm.
+  EXPECT_LT(r0.cwiseAbs().maxCoeff(), 1e-5) << "the centroids lie on the simulated dome (sigma units)";
+  ExpectExactMatchesCentral(&fit, {300, 1.5}, 1e-4);
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  EXPECT_NEAR(s.parameters[0].value / truth[0], 1.0, 0.01);
+  EXPECT_NEAR(s.parameters[1].value / truth[1], 1.0, 0.01);
+  EXPECT_LT(s.data[0].rms, 1e-6) << "m";
+}
+
+TEST(Calibration, FittedTimeOffsetIsRecovered) {
+  // The lung volume of the twin, clocked 0.043 s late (data time t is
+  // simulation time t + 0.043): the fitted offset and the diaphragm's
+  // stiffness are recovered; the offset's exact derivative matches central
+  // differences.
+  const std::string dir = TestDir("time_offset");
+  const double offset = 0.043;
+  const std::vector<double> t_data = Times(0.1, 0.9, 81);
+  std::vector<double> t_sim;
+  for (double t : t_data) t_sim.push_back(t + offset);
+  const std::vector<Param> params = {TrunkParams(kTruth)[0]};
+  Eigen::VectorXd v;
+  {
+    Calibration truth(
+        Config(dir, ConfigJson(TrunkScene(), 1.0, params, ZeroData(dir, {"lungs.volume_m3"}, t_sim, {1.0}))));
+    ASSERT_TRUE(truth.Residuals({kTruth[0]}, Derivatives::kCentral, &v, nullptr));
+  }
+  WriteText(dir + "/volume.csv",
+            CurveCsv("lungs.volume_m3", t_data, std::vector<double>(v.data(), v.data() + v.size())));
+  const double range = v.maxCoeff() - v.minCoeff();
+  const Json data = Json::array({{{"kind", "monitor"},
+                                  {"file", "volume.csv"},
+                                  {"columns", {{"lungs.volume_m3", 1}}},
+                                  {"sigma", 1e-3 * range}}});
+  Json c = ConfigJson(TrunkScene(), 1.0, {TrunkParams({250, 1, 1, 1})[0]}, data);
+  c["alignment"] = {{"time_offset_s", {{"start", 0.0}, {"lower", -0.09}, {"upper", 0.09}}}};
+  Calibration fit(Config(dir, c));
+  ASSERT_EQ(fit.num_parameters(), 2);
+  EXPECT_EQ(fit.config().parameters[1].name, "time_offset_s");
+  // Between steps (the simulation is linear in time there; at a step the
+  // exact derivative is the forward slope, which central differences straddle).
+  ExpectExactMatchesCentral(&fit, {250, 0.0217}, 1e-4);
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  EXPECT_NEAR(s.parameters[0].value / kTruth[0], 1.0, 0.01);
+  EXPECT_NEAR(s.parameters[1].value, offset, 1e-4) << "s";
+  // Bounds that would take the data out of the simulated run: an error before any simulation.
+  c["alignment"]["time_offset_s"]["upper"] = 0.2;
+  try {
+    Calibration late(Config(dir, c));
+    ADD_FAILURE() << "no error";
+  } catch (const data_io::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the simulated [0, 1] s"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -57,13 +57,16 @@ struct ParameterResult {
 struct DataItemResult {
   std::string name;
   DataKind kind = DataKind::kMonitor;
-  std::string unit;  // of rms and rows (monitor); "sigma" for loops
+  std::string unit;  // of rms and rows (monitor, markers, surface: "m"); "sigma" for loops
   int residuals = 0;
   double cost_before = 0.0, cost_after = 0.0;  // 1/2 sum r^2, r in sigma units
   double rms = 0.0;                            // in `unit`
   double r_squared = 0.0;
   // monitor: [time_s, measured, simulated]; loop: [x_measured, y_measured,
-  // x_simulated, y_simulated] (closest point on the simulated loop).
+  // x_simulated, y_simulated] (closest point on the simulated loop);
+  // markers: [time_s, marker (index in the placement's matched markers),
+  // measured x, y, z, simulated x, y, z]; surface: [x, y, z, signed distance]
+  // (measured point and its distance to the simulated region, m).
   std::vector<std::vector<double>> rows;
   // loop only: areas (x unit * y unit) and tidal (y) ranges.
   double area_measured = 0.0, area_simulated = 0.0;

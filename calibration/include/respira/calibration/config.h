@@ -26,6 +26,9 @@
 #include <utility>
 #include <vector>
 
+#include "respira/data_io/markers.h"
+#include "respira/registration/placement.h"
+
 namespace respira::calibration {
 
 // How a parameter acts on the numbers its pointers select.
@@ -45,7 +48,15 @@ enum class Derivatives {
   kForward,  // forward differences: n double runs per Jacobian
 };
 enum class Loss { kNone, kHuber, kCauchy };
-enum class DataKind { kMonitor, kLoop };
+enum class DataKind {
+  kMonitor,  // a monitors.csv combination against a measured curve
+  kLoop,     // a measured closed (x, y) curve against the simulated last cycle
+  kMarkers,  // marker trajectories against the placement map's skin points
+  kSurface,  // a measured surface against a simulated region at one time
+};
+// What a parameter sets: scene numbers (by pointer), or the offset between
+// the data's clock and the simulation's (alignment.time_offset_s fitted).
+enum class ParameterTarget { kScene, kTimeOffset };
 
 const char* ParameterModeToString(ParameterMode m);
 const char* TransformToString(Transform t);
@@ -60,12 +71,15 @@ struct ParameterSpec {
   ParameterMode mode = ParameterMode::kValue;
   double start = 0.0, lower = 0.0, upper = 0.0;  // in the unit of the pointed numbers (factor: 1)
   Transform transform = Transform::kLog;
+  ParameterTarget target = ParameterTarget::kScene;  // kTimeOffset: no pointers, identity, in s
 };
 
 // A measured curve. `monitor`: y(t) = sum_k c_k column_k(t) against the
 // measured values at the measured times (simulation interpolated linearly in
 // time). `loop`: the measured closed curve (x, y) against the simulated
-// closed curve over the last cycle (distance in sigma units).
+// closed curve over the last cycle (distance in sigma units). `markers`: each
+// measured sample of a placed marker against its model point, per axis.
+// `surface`: each measured point's signed distance to the simulated region.
 struct DataItem {
   DataKind kind = DataKind::kMonitor;
   std::string name;   // "data[i]" unless given
@@ -80,6 +94,17 @@ struct DataItem {
   std::string x_column, y_column;
   double sigma_x = 0.0, sigma_y = 0.0;
   Eigen::VectorXd x_measured, y_measured;
+  // markers and surface
+  double sigma_m = 0.0;  // per axis (markers) / per point (surface), m
+  // markers: the trajectories (metres, scene frame; data clock) and the map
+  // (tied to the model by Calibration, registration::ResolvePlacement)
+  data_io::MarkerTrajectories markers;
+  registration::PlacementMap placement;
+  // surface: measured points (#P by 3, metres, scene frame), the region and
+  // the data time they were taken at
+  Eigen::MatrixX3d points_m;
+  std::string region;
+  double surface_time_s = 0.0;
 };
 
 struct SolverSettings {
@@ -97,7 +122,11 @@ struct SolverSettings {
 
 struct Alignment {
   int warm_up_cycles = 0;      // cycles simulated before the data's time 0
-  double time_offset_s = 0.0;  // simulation time = data time + warm-up + offset
+  double time_offset_s = 0.0;  // simulation time = data time + warm-up + offset (fixed)
+  // `"time_offset_s": {"start", "lower", "upper"}`: the offset is fitted, as
+  // the last entry of CalibrationConfig::parameters (target kTimeOffset,
+  // named "time_offset_s"); time_offset_s above is then 0.
+  bool fit_time_offset = false;
 };
 
 struct CalibrationConfig {
