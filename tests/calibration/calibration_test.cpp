@@ -621,5 +621,30 @@ TEST(Calibration, FittedTimeOffsetIsRecovered) {
   }
 }
 
+TEST(Calibration, RunsReuseTheModelBuiltOnceWithoutReadingTheScene) {
+  // The resettable simulator: every forward run starts from a copy of the
+  // model built once by the constructor (no re-parse, no rebuild of meshes,
+  // shape memory, bindings or fibres). With the scene and its meshes deleted
+  // after construction, runs in double and in Jet still work, and repeated
+  // runs from the same parameters give bit-identical residuals (no state
+  // carried over from one run to the next).
+  const std::string dir = TestDir("resettable");
+  const fs::path copy = fs::path(dir) / "scene";
+  fs::copy(fs::path(TrunkScene()).parent_path(), copy, fs::copy_options::recursive);
+  const Json data = ZeroData(dir, {"lungs.volume_m3", "sternum.y_m"}, Times(0.0, 0.1, 11), {1e-5, 1e-4});
+  const std::vector<Param> params = {TrunkParams(kTruth)[0], TrunkParams(kTruth)[2]};
+  Calibration fit(Config(dir, ConfigJson((copy / "scene.json").string(), 0.1, params, data)));
+  Eigen::VectorXd r0, r1, r2;
+  Eigen::MatrixXd J1, J2;
+  ASSERT_TRUE(fit.Residuals({250, 1.5}, Derivatives::kExact, &r0, &J1));
+  fs::remove_all(copy);
+  ASSERT_FALSE(fs::exists(copy / "scene.json"));
+  ASSERT_TRUE(fit.Residuals({180, 0.7}, Derivatives::kForward, &r1, &J2)) << "another run in between";
+  ASSERT_TRUE(fit.Residuals({250, 1.5}, Derivatives::kExact, &r2, &J2));
+  EXPECT_EQ((r2 - r0).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((J2 - J1).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT((r1 - r0).norm(), 0.0) << "the parameters change the run";
+}
+
 }  // namespace
 }  // namespace respira::calibration
