@@ -516,6 +516,18 @@ TEST(Calibration, TwinTrunkRecoversFromSkinMarkersWithMissingSamplesSkipped) {
     EXPECT_NEAR(s.parameters[j].value / kTruth[j], 1.0, 0.01) << s.parameters[j].name;
   EXPECT_LT(s.data[0].rms, 1e-6) << "m";
   EXPECT_EQ(s.data[0].rows.size(), static_cast<size_t>(points * 21 - 5));
+  // A map naming a region the scene does not have: an error before any
+  // simulation, naming the configuration's item and the map's entry.
+  WritePlacement(dir + "/bad_placement.json", "skn", vertices);
+  c["data"][0]["placement"] = "bad_placement.json";
+  try {
+    Calibration bad(Config(dir, c));
+    ADD_FAILURE() << "no error";
+  } catch (const data_io::IoError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("/data/0/placement"), std::string::npos) << what;
+    EXPECT_NE(what.find("/markers/0/region"), std::string::npos) << what;
+  }
 }
 
 // The twin's diaphragm at data time t_s: its triangles' centroids (on the
