@@ -33,6 +33,7 @@ struct DemoArgs {
   std::string out;
   bool force = false;
   uint32_t seed = 1;
+  double subject_mesh_mm = 0;  // 0: the synthetic subject's default
 };
 
 int RunDemo(const DemoArgs& a) {
@@ -43,6 +44,7 @@ int RunDemo(const DemoArgs& a) {
   if (a.force) fs::remove_all(subject_dir);
   pipeline::SyntheticSubjectOptions o;
   o.seed = a.seed;
+  if (a.subject_mesh_mm > 0) o.subject_mesh_size_mm = a.subject_mesh_mm;
   o.progress = [](const std::string& m) { Info("demo: %s\n", m.c_str()); };
   const auto t0 = std::chrono::steady_clock::now();
   const pipeline::SyntheticSubjectSummary s = pipeline::WriteSyntheticSubject(o, subject_dir);
@@ -134,6 +136,8 @@ void AddDemoCommand(CLI::App& app, CommandRunner& run) {
   cmd->add_option("--out", args->out, "Output directory")->required();
   cmd->add_flag("--force", args->force, "Replace an earlier demo in DIR");
   cmd->add_option("--seed", args->seed, "Seed of the synthetic subject (warp, noise, gaps)");
+  cmd->add_option("--subject-mesh-mm", args->subject_mesh_mm,
+                  "Mean edge of the synthetic subject's mesh, mm (default 18; the fit uses 20)");
   cmd->callback([args, &run] { run = [args] { return RunDemo(*args); }; });
 }
 

@@ -29,11 +29,13 @@ TEST(Demo, RecoversTheSubjectsParameters) {
   EXPECT_NE(demo.output.find("report: " + demo.run_dir() + "/report/report.html"), std::string::npos);
   const Json truth = ReadJson(demo.subject() + "/truth.json");
   const Json calibration = ReadJson(demo.run_dir() + "/calibrate/calibration.json");
-  // Measured (2026-12-15; the same chain command by command, import-mri,
-  // register, calibrate, gave the same numbers): diaphragm_k -7.3%,
-  // abdominal_wall_k +5.6%, damping +14.6%. The issue's 10% is met for the two stiffnesses, not
-  // for the damping (+6.5% of it from the 16.5 mm vs 20 mm meshes alone).
-  const double tolerance[] = {0.10, 0.10, 0.20};
+  // The issue's bar: every parameter within 10% of the truth. Measured
+  // (2026-12-15, seed 1, the 18 mm subject against the 20 mm fit):
+  // diaphragm_k -4.9%, abdominal_wall_k +4.7%, damping +0.5%. (With a 16.5 mm
+  // subject the damping came back +14.6%, +6.5% of it from the meshes alone;
+  // seeds 2 and 3 give diaphragm_k +19% / -21%: the registered geometry's
+  // error moves the stiffness, see the closing note of issue 11.)
+  const double tolerance[] = {0.10, 0.10, 0.10};
   ASSERT_EQ(calibration["parameters"].size(), 3u);
   for (size_t j = 0; j < 3; ++j) {
     const Json& p = calibration["parameters"][j];

@@ -72,7 +72,7 @@ TEST(SyntheticSubject, PlacementLiesOnTheGenericModel) {
   const registration::PlacementMap map = registration::ReadPlacementMap(s.dir + "/placement.json");
   ASSERT_EQ(map.markers.size(), 40u);
   const registration::Placement placement = registration::ResolvePlacement(map, generic.model);
-  // The markers were skin nodes of the 16.5 mm trunk: they lie within the
+  // The markers were skin nodes of the 18 mm trunk: they lie within the
   // chordal error of the 20 mm skin.
   const double worst =
       *std::max_element(placement.projection_distance_m.begin(), placement.projection_distance_m.end());

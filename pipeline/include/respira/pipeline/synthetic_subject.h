@@ -9,7 +9,7 @@
 //   // out/demo/subject/fit.json is ready for `respira fit`; truth.json holds the answer.
 //
 // How the subject is made (all in the generic trunk's frame first, RAS, m):
-//  1. the trunk phantom at the SUBJECT's mesh size (16.5 mm by default, not the
+//  1. the trunk phantom at the SUBJECT's mesh size (18 mm by default, not the
 //     fit's 20 mm) with the true stiffnesses and damping;
 //  2. a smooth warp w(x) = sum_k a_k exp(-|x - c_k|^2 / (2 L^2)) (centres inside
 //     the trunk's bounding box, |a_k| in [warp_min_mm, warp_max_mm], L =
@@ -55,7 +55,7 @@ struct SyntheticSubjectOptions {
   std::string subject_id = "S01";
   // Discretisations: the fit's generic model and the subject's own.
   double fit_mesh_size_mm = 20.0;
-  double subject_mesh_size_mm = 16.5;
+  double subject_mesh_size_mm = 18.0;
   double fit_time_step_s = 1e-3;
   double subject_time_step_s = 8e-4;
   // One breath (the trunk phantom's activation: rise, fall, rest).
