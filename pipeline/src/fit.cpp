@@ -441,11 +441,20 @@ StageResult Run::Simulate(const fs::path& staging) {
   const int64_t total = std::max<int64_t>(1, std::llround(options.duration_s / options.time_step_s));
   sim::Model<double>& model = scene.model;
 
-  // The placed markers, carried by the simulation (subject frame).
+  // The placed markers, carried by the simulation (subject frame). A map's
+  // point_m is in the GENERIC model's frame, so it is resolved there (the
+  // triangle and barycentric coordinates) and carried over: the subject scene
+  // keeps the generic scene's regions, vertex counts and order, hence its
+  // element indices. (Projecting point_m onto the subject's skin would pick
+  // the wrong triangle wherever the similarity moved the body.)
   std::vector<registration::MarkerCorrespondence> markers;
-  if (c_.markers.placement != "auto")
-    markers =
-        registration::ResolvePlacement(registration::ReadPlacementMap(c_.markers.placement), model).markers;
+  if (c_.markers.placement != "auto") {
+    const data_io::Scene generic = data_io::LoadScene(GenericScene());
+    if (generic.model.num_elements() != model.num_elements())
+      throw IoError(GenericScene(), "", "the subject scene does not have the generic scene's elements");
+    markers = registration::ResolvePlacement(registration::ReadPlacementMap(c_.markers.placement), generic.model)
+                  .markers;
+  }
   // The MRI phases on the simulation clock.
   std::vector<double> phase_times;
   for (const auto& t : clock_.value("phase_times_simulation_s", Json::array()))

@@ -174,6 +174,15 @@ RegisterFilesSummary RegisterFromFiles(const RegisterFilesRequest& a, const std:
   out.subject = WriteSubjectScene(a.model, result.x_subject, result.similarity,
                                   (fs::path(out_dir) / "subject").string());
   WriteRegistrationOutputs(out_dir, problem, result, out.registration, inputs, &out.subject);
+  if (!problem.markers.empty()) {
+    // The placement map in the SUBJECT scene's frame: each marker's point on
+    // the registered skin (the same triangle and barycentric coordinates), so
+    // that a calibration of subject/scene.json can place the markers with it.
+    sim::Model<double> subject = model;
+    subject.x = result.x_subject;
+    WritePlacementMap((fs::path(out_dir) / "subject" / "placement.json").string(), problem.markers, subject,
+                      "the placement of " + a.placement + " on the registered subject (subject frame)");
+  }
   if (a.track) {
     std::vector<MarkerFrame> frames;
     std::vector<double> times;

@@ -155,6 +155,14 @@ class Collector {
           for (size_t k = 0; k < w->ArraySize(); ++k) Warn(r.name + ": " + w->At(k).String());
         d_.stages.push_back(r);
       }
+      // `respira fit` builds the report as its last stage, while fit.json
+      // still says "incomplete": every stage before the report done means
+      // the fit is complete but for this report.
+      bool all_before_report_done = d_.status == "incomplete" && !d_.stages.empty();
+      for (const StageRecord& r : d_.stages)
+        if (r.name != "report" && r.status != "completed" && r.status != "skipped" && r.status != "resumed")
+          all_before_report_done = false;
+      if (all_before_report_done && d_.stages.size() >= 5) d_.status = "completed";
     }
     if (auto clock = root.Optional("clock")) {
       d_.clock_method = OptionalString(*clock, "method");

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "pipeline/demo_fixture.h"
+#include "report/chromium.h"
 #include "respira/data_io/atomic_file.h"
 
 namespace {
@@ -48,6 +49,48 @@ TEST(Demo, RecoversTheSubjectsParameters) {
   const std::string table = respira::data_io::ReadFileToString(demo.dir + "/recovery.csv");
   EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 4) << table;
   EXPECT_NE(table.find("diaphragm_k,240,200,"), std::string::npos) << table;
+
+  // The report of this same run (ctest runs each TEST in its own process, so
+  // the report checks live in the demo's test to reuse its one run).
+  const Json report = ReadJson(demo.run_dir() + "/report/report.json");
+  EXPECT_EQ(report["status"], "completed");
+  const Json& markers = report["errors"]["markers"];
+  // Registration brings the markers from the similarity's fit to within the
+  // noise (1 mm per axis); the calibrated breath, pooled over every frame,
+  // stays within a few mm (the registration's error plus the noise).
+  EXPECT_LT(markers["registered"]["rms_m"].get<double>(), 0.2 * markers["generic"]["rms_m"].get<double>());
+  EXPECT_LT(markers["registered"]["rms_m"].get<double>(), 2e-3);
+  EXPECT_LT(markers["calibrated"]["rms_m"].get<double>(), 5e-3);
+  EXPECT_GT(markers["calibrated"]["count"].get<int>(), 1000);
+  int phases = 0;
+  for (const Json& s : report["errors"]["surfaces"])
+    if (s["state"] == "calibrated") {
+      ++phases;
+      EXPECT_LT(s["mean_m"].get<double>(), 5e-3) << s.dump();
+    }
+  EXPECT_EQ(phases, 4);
+  EXPECT_GT(report["loop"]["r_squared"].get<double>(), 0.7);
+  EXPECT_NEAR(report["loop"]["tidal_volume_m3"].get<double>() / report["loop"]["tidal_volume_measured_m3"].get<double>(),
+              1.0, 0.15);
+
+  namespace ch = respira::testing::chromium;
+  const std::string chromium = ch::FindChromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  const ch::Chromium c(chromium, demo.dir);
+  const std::string html = demo.run_dir() + "/report/report.html";
+  const ch::ShellRun dom = c.DumpDom(html);
+  ASSERT_EQ(dom.status, 0) << dom.out;
+  EXPECT_EQ(ch::Count(ch::Element(dom.out, "svg", "fig-marker-error-time"), "class=\"series\""), 40u)
+      << "one line per marker";
+  EXPECT_EQ(ch::Count(ch::Element(dom.out, "svg", "fig-surface-distance"), "class=\"phase-map\""), 4u);
+  EXPECT_NE(ch::Element(dom.out, "svg", "fig-vp-loop").find("class=\"series\""), std::string::npos);
+  EXPECT_EQ(ch::Count(ch::Element(dom.out, "svg", "fig-parameters"), "class=\"errorbar\""), 3u);
+  for (const char* id : {"table-summary", "table-markers", "table-regions", "table-surfaces", "table-loop",
+                         "table-parameters", "table-stages", "table-provenance"})
+    EXPECT_NE(dom.out.find(std::string("<table id=\"") + id + "\""), std::string::npos) << id;
+  const std::string log = c.Screenshot(html, demo.dir + "/report.png");
+  EXPECT_TRUE(ch::ConsoleErrors(log).empty()) << log;
+  EXPECT_GT(fs::file_size(demo.dir + "/report.png"), 10000u) << "the screenshot looks blank";
 }
 
 }  // namespace
