@@ -22,6 +22,7 @@
 #include "respira/pipeline/fit.h"
 #include "respira/pipeline/fit_config.h"
 #include "respira/pipeline/synthetic_subject.h"
+#include "respira/report/report.h"
 #include "log.h"
 #include "version.h"
 
@@ -77,6 +78,18 @@ int RunDemo(const DemoArgs& a) {
   if (fit.status == "failed") {
     std::fprintf(stderr, "respira: error: the demo's fit failed: %s\n", fit.message.c_str());
     return kExitSimulationFailed;
+  }
+
+  // The truth into the run's fit.json, and the report rebuilt with it, so
+  // that the report puts each estimate beside its truth (a user's fit has
+  // none; the report reads only the run directory).
+  {
+    const std::string fit_json = f.out_dir + "/fit.json";
+    nlohmann::json run = nlohmann::json::parse(data_io::ReadFileToString(fit_json));
+    run["truth"] = nlohmann::json::parse(data_io::ReadFileToString(s.truth));
+    data_io::WriteFileAtomically(fit_json, run.dump(2) + "\n");
+    const report::ReportSummary r = report::BuildReport(f.out_dir, report::ReportOptions{});
+    for (const std::string& w : r.warnings) Info("demo: report: %s\n", w.c_str());
   }
 
   // Recovered against the truth.

@@ -54,6 +54,11 @@ TEST(Demo, RecoversTheSubjectsParameters) {
   // the report checks live in the demo's test to reuse its one run).
   const Json report = ReadJson(demo.run_dir() + "/report/report.json");
   EXPECT_EQ(report["status"], "completed");
+  // The demo puts the truth beside each estimate.
+  ASSERT_EQ(report["parameters"].size(), 3u);
+  for (size_t j = 0; j < 3; ++j)
+    EXPECT_DOUBLE_EQ(report["parameters"][j]["truth"].get<double>(),
+                     truth["parameters"][j]["truth"].get<double>());
   const Json& markers = report["errors"]["markers"];
   // Registration brings the markers from the similarity's fit to within the
   // noise (1 mm per axis); the calibrated breath, pooled over every frame,
