@@ -28,6 +28,8 @@
 #include "respira/data_io/curve.h"
 #include "respira/data_io/markers.h"
 #include "respira/data_io/mesh_io.h"
+#include "respira/data_io/scene.h"
+#include "respira/registration/placement.h"
 #include "scene/json_node.h"
 
 namespace respira::report {
@@ -111,6 +113,7 @@ class Collector {
     ReadProvenance();
     ReadStageRecords();
     ReadRegistration();
+    ComputeGenericPerMarker();
     ReadCalibratedMarkers();
     ReadSurfaces();
     ReadRegisteredSubject();
@@ -177,6 +180,7 @@ class Collector {
     }
     if (auto inputs = root.Optional("inputs")) {
       markers_file_ = Resolve(dir_, OptionalString(*inputs, "markers"));
+      placement_file_ = Resolve(dir_, OptionalString(*inputs, "placement"));
       if (auto curves = inputs->Optional("curves")) {
         for (size_t k = 0; k < curves->ArraySize(); ++k) {
           const Node c = curves->At(k);
@@ -320,7 +324,36 @@ class Collector {
         registered_hausdorff_m_ = OptionalNumber(s, "hausdorff_m");
       }
     }
+    if (auto inputs = root.Optional("inputs")) generic_scene_ = OptionalString(*inputs, "model");
+    if (auto sim = root.Optional("similarity"))
+      if (sim->Has("matrix")) similarity_ = Matrix4FromJson(sim->Child("matrix"));
     ReadTracking();
+  }
+
+  // Per-marker errors of the generic model under the registration's
+  // similarity (registration.json keeps per-marker points for the final stage
+  // only): each placed point on the generic scene at rest, carried by the
+  // similarity, against the marker measured in the reference frame. Outliers
+  // (no registered error) are left out, as in the stage's statistics.
+  void ComputeGenericPerMarker() {
+    if (d_.per_marker.empty() || generic_scene_.empty() || placement_file_.empty()) return;
+    if (!fs::exists(generic_scene_) || !fs::exists(placement_file_) || placement_file_ == dir_ + "/auto") {
+      Warn("generic per-marker errors: the generic scene or the placement map is not readable");
+      return;
+    }
+    const data_io::Scene generic = data_io::LoadScene(generic_scene_);
+    const registration::Placement placement =
+        registration::ResolvePlacement(registration::ReadPlacementMap(placement_file_), generic.model);
+    std::map<std::string, Eigen::Vector3d> point;
+    for (const registration::MarkerCorrespondence& c : placement.markers) {
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) p += c.barycentric(k) * generic.model.x.col(c.corners[static_cast<size_t>(k)]);
+      point[c.label] = (similarity_ * p.homogeneous()).head<3>();
+    }
+    for (MarkerRow& row : d_.per_marker) {
+      if (!point.count(row.label) || !row.measured_m.allFinite() || row.errors.registered.count == 0) continue;
+      row.errors.generic = ComputeErrorStats({(row.measured_m - point[row.label]).norm()});
+    }
   }
 
   void ReadNamedStats(const Node& stage, const char* key, std::map<std::string, ErrorStats>* out) {
@@ -652,7 +685,8 @@ class Collector {
   std::string dir_;
   ReportOptions options_;
   ReportData d_;
-  std::string markers_file_;
+  std::string markers_file_, placement_file_, generic_scene_;
+  Eigen::Matrix4d similarity_ = Eigen::Matrix4d::Identity();
   std::vector<std::string> curve_files_;
   std::map<std::string, double> truth_;
   ErrorStats generic_markers_, registered_markers_, registered_surface_;

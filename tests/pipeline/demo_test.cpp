@@ -67,6 +67,19 @@ TEST(Demo, RecoversTheSubjectsParameters) {
   EXPECT_LT(markers["registered"]["rms_m"].get<double>(), 2e-3);
   EXPECT_LT(markers["calibrated"]["rms_m"].get<double>(), 5e-3);
   EXPECT_GT(markers["calibrated"]["count"].get<int>(), 1000);
+  // Per marker, all three states side by side; the generic per-marker errors
+  // (the report's own, from the placement on the generic scene under the
+  // similarity) agree with the similarity stage's statistics.
+  const Json& per_marker = report["errors"]["per_marker"];
+  ASSERT_EQ(per_marker.size(), 40u);
+  double sum2 = 0;
+  for (const Json& m : per_marker) {
+    ASSERT_EQ(m["generic"]["count"], 1) << m.dump();
+    EXPECT_EQ(m["registered"]["count"], 1) << m.dump();
+    EXPECT_GT(m["calibrated"]["count"].get<int>(), 0) << m.dump();
+    sum2 += std::pow(m["generic"]["mean_m"].get<double>(), 2);
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / 40) / markers["generic"]["rms_m"].get<double>(), 1.0, 0.05);
   int phases = 0;
   for (const Json& s : report["errors"]["surfaces"])
     if (s["state"] == "calibrated") {
