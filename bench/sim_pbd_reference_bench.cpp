@@ -31,6 +31,7 @@
 
 #include "respira/sim/builder.h"
 #include "respira/sim/geometry.h"
+#include "bench_sphere.h"
 #include "respira/sim/simulator.h"
 
 namespace {
@@ -39,19 +40,7 @@ using namespace respira::sim;
 
 // Issue 2's sphere (bench/sim_step_bench.cpp).
 Model<double> Sphere(int subdivisions) {
-  Eigen::MatrixX3d V;
-  MatrixX3i F;
-  MakeIcosphere(subdivisions, 0.05, Eigen::Vector3d::Zero(), &V, &F);
-  ModelBuilder b;
-  RegionParameters p;
-  p.mass_kg = 0.1;
-  p.k_elasticity_N_per_m = 100.0;
-  p.damping_N_s_per_m = 1e-4;
-  p.require_closed = true;
-  b.AddRegion("sphere", V, F, p);
-  b.AddCompartment("sphere", {"sphere"});
-  b.SetGravity({0, 0, -9.81});
-  return b.Build();
+  return respira::bench::BenchSphere(subdivisions);
 }
 
 constexpr double kTimeStep_s = 1e-5;

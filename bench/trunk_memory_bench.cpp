@@ -19,6 +19,7 @@
 
 #include "respira/data_io/scene.h"
 #include "respira/phantoms/trunk.h"
+#include "bench_sphere.h"
 #include "respira/sim/builder.h"
 #include "respira/sim/geometry.h"
 #include "respira/sim/simulator.h"
@@ -41,19 +42,7 @@ Model<double> Sphere(int nodes) {
     std::fprintf(stderr, "no icosphere has %d nodes (12, 42, 162, ..., 40962)\n", nodes);
     std::exit(2);
   }
-  Eigen::MatrixX3d V;
-  MatrixX3i F;
-  MakeIcosphere(s, 0.05, Eigen::Vector3d::Zero(), &V, &F);
-  ModelBuilder b;
-  RegionParameters p;
-  p.mass_kg = 0.1;
-  p.k_elasticity_N_per_m = 100.0;
-  p.damping_N_s_per_m = 1e-4;
-  p.require_closed = true;
-  b.AddRegion("sphere", V, F, p);
-  b.AddCompartment("sphere", {"sphere"});
-  b.SetGravity({0, 0, -9.81});
-  return b.Build();
+  return respira::bench::BenchSphere(s);
 }
 
 }  // namespace
