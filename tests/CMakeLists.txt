@@ -37,7 +37,7 @@ endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
 respira_test_folder(respira_report_tests ${CMAKE_CURRENT_SOURCE_DIR}/report respira::report)
-target_include_directories(respira_report_tests PRIVATE ${PROJECT_SOURCE_DIR}/report/src ${PROJECT_SOURCE_DIR}/data_io/src)
+target_include_directories(respira_report_tests PRIVATE ${PROJECT_SOURCE_DIR}/report/src)
 # The report's page test decodes Chromium's screenshot with OpenCV (scripts/setup.sh: libopencv-dev).
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 target_link_libraries(respira_report_tests PRIVATE opencv_core opencv_imgcodecs)

@@ -51,7 +51,7 @@ int RunCalibrate(const CalibrateArgs& a) {
   });
   std::filesystem::create_directories(a.out);
   data_io::WriteFileAtomically(a.out + "/calibration.json", calibration::CalibrationJson(config, s));
-  data_io::WriteFileAtomically(a.out + "/fitted_scene.json", fit.FittedSceneJson(s.Values()));
+  data_io::WriteFileAtomically(a.out + "/fitted_scene.json", fit.FittedSceneJson(s.Values(), a.out));
   const bool run_ok = fit.WriteRun(s.Values(), a.out + "/run");
   Summary("%s", s.FullReport().c_str());
   Summary("outputs in %s: calibration.json, fitted_scene.json, run/\n", a.out.c_str());

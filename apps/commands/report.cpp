@@ -5,12 +5,11 @@
 // Exit codes: 0 report written; 2 bad input (a malformed file of the run).
 #include "respira/report/report.h"
 
-#include <cstdio>
 #include <memory>
-#include <nlohmann/json.hpp>
 
 #include "commands/commands.h"
 #include "exit_codes.h"
+#include "log.h"
 
 namespace respira::apps {
 
@@ -19,31 +18,17 @@ namespace {
 struct ReportArgs {
   std::string dir;
   bool cohort = false;
-  bool quiet = false;
-  bool log_json = false;
 };
 
+// Output through the one console (apps/log.h): warnings, then the summary
+// (text, --quiet) or one JSON summary event with html_path (--log-json).
 int RunReport(const ReportArgs& a) {
-  report::ReportOptions options;
-  options.quiet = a.quiet;
+  const report::ReportOptions options;
   const report::ReportSummary s =
       a.cohort ? report::BuildCohortReport(a.dir, options) : report::BuildReport(a.dir, options);
-  if (a.log_json) {
-    for (const auto& w : s.warnings)
-      std::printf("%s\n",
-                  nlohmann::json{{"event", "warning"}, {"stage", "report"}, {"message", w}}.dump().c_str());
-    std::printf("%s\n", nlohmann::json{{"event", "summary"},
-                                       {"stage", "report"},
-                                       {"message", s.BriefReport()},
-                                       {"html_path", s.html_path},
-                                       {"ok", s.ok}}
-                            .dump()
-                            .c_str());
-  } else {
-    if (!a.quiet)
-      for (const auto& w : s.warnings) std::printf("warning: %s\n", w.c_str());
-    std::printf("%s\n", s.BriefReport().c_str());
-  }
+  for (const auto& w : s.warnings) Warning("%s", w.c_str());
+  Summary("%s\n", s.BriefReport().c_str());
+  Console().SummaryField("html_path", s.html_path);
   return s.ok ? kExitSuccess : kExitBadInput;
 }
 
@@ -59,8 +44,6 @@ void AddReportCommand(CLI::App& app, CommandRunner& run) {
       ->required();
   cmd->add_flag("--cohort", args->cohort,
                 "DIR is a cohort: one table from every DIR/<id>/report/report.json");
-  cmd->add_flag("--quiet", args->quiet, "Only errors and the final summary");
-  cmd->add_flag("--log-json", args->log_json, "One JSON object per line on stdout");
   cmd->callback([args, &run] { run = [args] { return RunReport(*args); }; });
 }
 

@@ -19,7 +19,7 @@
 #include "respira/data_io/scene.h"
 #include "respira/data_io/simulation_output.h"
 #include "respira/registration/placement.h"
-#include "scene/json_node.h"
+#include "respira/data_io/json_node.h"
 #include "scene_pointer.h"
 
 namespace respira::calibration {
@@ -457,7 +457,7 @@ void Calibration::Impl::PlanData() {
     if (d.kind == DataKind::kMonitor) {
       for (const auto& [column, c] : d.columns) {
         it.quantities.push_back(
-            quantity(column, d.field + "/columns/" + data_io::scene_internal::EscapePointerToken(column)));
+            quantity(column, d.field + "/columns/" + data_io::strict_json::EscapePointerToken(column)));
         it.coefficients.push_back(c);
       }
       it.sigma = d.sigma;
@@ -545,7 +545,7 @@ Calibration::Calibration(const CalibrationConfig& config) : impl_(new Impl) {
   Impl& I = *impl_;
   I.config = config;
   I.scene_dir = fs::path(config.scene_path).parent_path().string();
-  I.scene_json = data_io::scene_internal::ParseJson(ReadText(config.scene_path), config.scene_path);
+  I.scene_json = data_io::strict_json::ParseJson(ReadText(config.scene_path), config.scene_path);
   I.ResolveParameters();
   const data_io::Scene base = I.Build(I.Starts(), 0);
   I.ProbeParameters(base);
@@ -589,7 +589,7 @@ bool Calibration::Residuals(const std::vector<double>& p, Derivatives derivative
   return true;
 }
 
-std::string Calibration::FittedSceneJson(const std::vector<double>& p) const {
+std::string Calibration::FittedSceneJson(const std::vector<double>& p, const std::string& scene_dir) const {
   Json j = impl_->SceneAt(p);
   j.erase("output");
   if (j.contains("regions") && j["regions"].is_array())
@@ -597,8 +597,10 @@ std::string Calibration::FittedSceneJson(const std::vector<double>& p) const {
       if (r.is_object() && r.contains("mesh") && r["mesh"].is_object() && r["mesh"].contains("file") &&
           r["mesh"]["file"].is_string()) {
         const fs::path f = r["mesh"]["file"].get<std::string>();
-        if (f.is_relative())
-          r["mesh"]["file"] = fs::absolute(fs::path(impl_->scene_dir) / f).lexically_normal().string();
+        const fs::path mesh = f.is_relative() ? fs::absolute(fs::path(impl_->scene_dir) / f).lexically_normal() : f;
+        r["mesh"]["file"] = scene_dir.empty()
+                                ? mesh.string()
+                                : mesh.lexically_relative(fs::absolute(scene_dir).lexically_normal()).string();
       }
   return j.dump(2) + "\n";
 }

@@ -7,14 +7,14 @@
 #include "respira/data_io/curve.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/mesh_io.h"
-#include "scene/json_node.h"
+#include "respira/data_io/json_node.h"
 
 namespace respira::calibration {
 
 namespace fs = std::filesystem;
 using data_io::IoError;
-using data_io::scene_internal::Json;
-using data_io::scene_internal::Node;
+using data_io::strict_json::Json;
+using data_io::strict_json::Node;
 
 const char* ParameterModeToString(ParameterMode m) { return m == ParameterMode::kValue ? "value" : "factor"; }
 const char* TransformToString(Transform t) {
@@ -202,17 +202,13 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
 
 CalibrationConfig ParseCalibrationConfig(const std::string& json_text, const std::string& name,
                                          const std::string& base_dir) {
-  const Json j = data_io::scene_internal::ParseJson(json_text, name);
+  const Json j = data_io::strict_json::ParseJson(json_text, name);
   CalibrationConfig c;
   c.source = name;
   const Node root(j, "", &c.source);
   root.Keys({"format", "version", "description", "scene", "simulation", "parameters", "data", "solver",
              "alignment"});
-  if (root.Required("format").String() != "respira-calibration")
-    root.Child("format").Fail("expected \"respira-calibration\"");
-  if (root.Required("version").Integer(0, 1000000) != 1)
-    root.Child("version").Fail("only version 1 is supported");
-  if (auto d = root.Optional("description")) d->String();
+  data_io::strict_json::CheckFormatHeader(root, "respira-calibration", 1);
   c.scene_path = Resolve(base_dir, root.Required("scene").String());
   const Node sim = root.Required("simulation");
   sim.Keys({"duration_s", "time_step_s"});

@@ -397,9 +397,7 @@ StageResult Run::Calibrate(const fs::path& staging) {
   });
   data_io::WriteFileAtomically((staging / "calibration.json").string(),
                                calibration::CalibrationJson(config, r));
-  data_io::WriteFileAtomically((staging / "fitted_scene.json").string(), fit.FittedSceneJson(r.Values()));
-  // fitted_scene.json names the subject meshes by absolute path? It is the
-  // calibration's own writer: the meshes stay where the scene found them.
+  data_io::WriteFileAtomically((staging / "fitted_scene.json").string(), fit.FittedSceneJson(r.Values(), StageDir("calibrate").string()));
   const bool run_ok = fit.WriteRun(r.Values(), (staging / "run").string());
   s.status = "completed";
   s.message = r.BriefReport();

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "respira/data_io/error.h"
-#include "scene/json_node.h"
+#include "respira/data_io/json_node.h"
 
 namespace respira::pipeline {
 
@@ -16,7 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using data_io::IoError;
-using data_io::scene_internal::Node;
+using data_io::strict_json::Node;
 
 std::string ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -59,7 +59,7 @@ template <typename F>
 void ForEachFileString(nlohmann::json& j, const std::string& pointer, F&& f) {
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end(); ++it) {
-      const std::string child = pointer + "/" + data_io::scene_internal::EscapePointerToken(it.key());
+      const std::string child = pointer + "/" + data_io::strict_json::EscapePointerToken(it.key());
       if (it.value().is_string() && IsFileKey(it.key()))
         f(it.value(), child);
       else
@@ -78,15 +78,11 @@ FitConfig ParseFitConfig(const std::string& text, const std::string& name, const
   FitConfig c;
   c.source = name;
   c.base_dir = base_dir;
-  c.json = data_io::scene_internal::ParseJson(text, name);
+  c.json = data_io::strict_json::ParseJson(text, name);
   const Node root(c.json, "", &c.source);
   root.Keys({"format", "version", "description", "subject", "model", "registration", "rest_shape",
              "calibration", "simulation", "report"});
-  if (root.Required("format").String() != "respira-fit")
-    root.Child("format").Fail("expected \"respira-fit\"");
-  if (root.Required("version").Integer(0, 1000000) != 1)
-    root.Child("version").Fail("only version 1 is supported");
-  if (auto d = root.Optional("description")) d->String();
+  data_io::strict_json::CheckFormatHeader(root, "respira-fit", 1);
 
   // ---- subject
   const Node subject = root.Required("subject");

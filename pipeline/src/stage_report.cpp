@@ -55,7 +55,6 @@ bool RunReportStage(const std::string& run_dir, const std::string& title, const 
   fs::remove(record, ec);  // a rebuilt report is complete only once its record is back
 #if RESPIRA_PIPELINE_HAS_REPORT
   report::ReportOptions options;
-  options.quiet = true;
   options.title = title;
   try {
     const report::ReportSummary r = report::BuildReport(run_dir, options);

@@ -11,18 +11,16 @@
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "respira/sim/contact.h"
-// The scene loader's strict JSON accessors (file + JSON pointer in every
-// error). They are data_io internals; a public data_io/json_node.h would be
-// the clean home (noted for the integrator).
-#include "../../data_io/src/scene/json_node.h"
+// The scene loader's strict JSON accessors (file + JSON pointer in every error).
+#include "respira/data_io/json_node.h"
 
 namespace respira::registration {
 
 namespace {
 
 using data_io::IoError;
-using data_io::scene_internal::Json;
-using data_io::scene_internal::Node;
+using data_io::strict_json::Json;
+using data_io::strict_json::Node;
 
 constexpr const char* kFormat = "respira-marker-placement";
 constexpr int kVersion = 1;
@@ -36,17 +34,10 @@ std::string RegionList(const sim::Model<double>& model) {
 }  // namespace
 
 PlacementMap ParsePlacementMap(const std::string& json_text, const std::string& name) {
-  const Json j = data_io::scene_internal::ParseJson(json_text, name);  // strict: duplicate keys refused
+  const Json j = data_io::strict_json::ParseJson(json_text, name);  // strict: duplicate keys refused
   const Node root(j, "", &name);
   root.Keys({"format", "version", "description", "markers"});
-  const Node format = root.Required("format");
-  if (format.String() != kFormat)
-    format.Fail("expected \"" + std::string(kFormat) + "\", got \"" + format.String() + "\"");
-  const Node version = root.Required("version");
-  if (version.Integer(0, 1 << 30) != kVersion)
-    version.Fail("unsupported version " + std::to_string(version.Integer(0, 1 << 30)) +
-                 " (this respira reads version " + std::to_string(kVersion) + ")");
-  if (auto d = root.Optional("description")) d->String();
+  data_io::strict_json::CheckFormatHeader(root, kFormat, kVersion);
   PlacementMap map;
   map.source = name;
   const Node markers = root.Required("markers");

@@ -22,10 +22,15 @@
 #include "respira/data_io/error.h"
 #include "respira/report/report.h"
 #include "svg_plot.h"
+#include "table_text.h"
 
 namespace respira::report {
 
 namespace {
+
+using internal::CsvNumber;
+using internal::CsvText;
+using internal::JsonNumber;
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
@@ -69,21 +74,6 @@ std::string Text(const Json& j, const char* key) {
   return j[key].get<std::string>();
 }
 
-Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
-std::string Cell(double v) {
-  if (!std::isfinite(v)) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string CsvText(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
 
 std::string Td(const std::string& s, const char* cls = nullptr) {
   return std::string("<td") + (cls ? std::string(" class=\"") + cls + "\"" : "") + ">" + s + "</td>";
@@ -176,10 +166,10 @@ Json States(const Json& e) {
   Json out = Json::object();
   for (const char* state : {"generic", "registered", "calibrated"}) {
     const Json st = e.is_object() && e.contains(state) ? e[state] : Json();
-    out[state] = {{"mean_m", Num(Number(st, "mean_m"))},
-                  {"rms_m", Num(Number(st, "rms_m"))},
-                  {"max_m", Num(Number(st, "max_m"))},
-                  {"p95_m", Num(Number(st, "p95_m"))}};
+    out[state] = {{"mean_m", JsonNumber(Number(st, "mean_m"))},
+                  {"rms_m", JsonNumber(Number(st, "rms_m"))},
+                  {"max_m", JsonNumber(Number(st, "max_m"))},
+                  {"p95_m", JsonNumber(Number(st, "p95_m"))}};
   }
   return out;
 }
@@ -214,7 +204,7 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
          {"fit_status", s.fit_status},
          {"cohort_outcome", s.outcome},
          {"has_report", r.is_object()},
-         {"wall_time_s", Num(s.wall_time_s)},
+         {"wall_time_s", JsonNumber(s.wall_time_s)},
          {"markers", markers},
          {"warnings",
           r.is_object() && r.contains("warnings") && r["warnings"].is_array() ? r["warnings"].size() : 0},
@@ -234,8 +224,8 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
                             p["ci95"][0].is_number() && p["ci95"][1].is_number();
         Json row = {{"id", s.id},
                     {"name", name},
-                    {"value", Num(value)},
-                    {"standard_error", Num(Number(p, "standard_error"))},
+                    {"value", JsonNumber(value)},
+                    {"standard_error", JsonNumber(Number(p, "standard_error"))},
                     {"ci95", has_ci ? p["ci95"] : Json(nullptr)},
                     {"identifiable", p.value("identifiable", false)},
                     {"at_bound", p.value("at_bound", false)}};
@@ -262,7 +252,7 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
       }
     }
     parameter_summary.push_back(
-        {{"name", name}, {"subjects", v.size()}, {"mean", Num(mean)}, {"sd", Num(sd)}});
+        {{"name", name}, {"subjects", v.size()}, {"mean", JsonNumber(mean)}, {"sd", JsonNumber(sd)}});
   }
   const int with_result = static_cast<int>(subjects.size() - failures.size());
 
@@ -285,7 +275,7 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
     c << "id,fit_status,cohort_outcome,wall_time_s,markers_calibrated_rms_m,reason\n";
     for (const Json& s : subject_rows)
       c << CsvText(s["id"]) << "," << CsvText(s["fit_status"]) << "," << CsvText(s["cohort_outcome"]) << ","
-        << Cell(Number(s, "wall_time_s")) << "," << Cell(Rms(s["markers"], "calibrated")) << ","
+        << CsvNumber(Number(s, "wall_time_s")) << "," << CsvNumber(Rms(s["markers"], "calibrated")) << ","
         << CsvText(s["reason"]) << "\n";
     data_io::WriteFileAtomically(out + "/subjects.csv", c.str());
   }
@@ -294,10 +284,10 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
     c << "id,parameter,value,standard_error,ci95_lo,ci95_hi,identifiable,at_bound,truth\n";
     for (const Json& p : parameter_rows) {
       const bool ci = p["ci95"].is_array();
-      c << CsvText(p["id"]) << "," << CsvText(p["name"]) << "," << Cell(Number(p, "value")) << ","
-        << Cell(Number(p, "standard_error")) << "," << (ci ? Cell(p["ci95"][0].get<double>()) : "") << ","
-        << (ci ? Cell(p["ci95"][1].get<double>()) : "") << "," << (p["identifiable"].get<bool>() ? 1 : 0)
-        << "," << (p["at_bound"].get<bool>() ? 1 : 0) << "," << Cell(Number(p, "truth")) << "\n";
+      c << CsvText(p["id"]) << "," << CsvText(p["name"]) << "," << CsvNumber(Number(p, "value")) << ","
+        << CsvNumber(Number(p, "standard_error")) << "," << (ci ? CsvNumber(p["ci95"][0].get<double>()) : "") << ","
+        << (ci ? CsvNumber(p["ci95"][1].get<double>()) : "") << "," << (p["identifiable"].get<bool>() ? 1 : 0)
+        << "," << (p["at_bound"].get<bool>() ? 1 : 0) << "," << CsvNumber(Number(p, "truth")) << "\n";
     }
     data_io::WriteFileAtomically(out + "/parameters.csv", c.str());
   }
@@ -308,8 +298,8 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
       for (const char* state : {"generic", "registered", "calibrated"}) {
         const Json& e = r["errors"][state];
         c << CsvText(r["id"]) << "," << CsvText(r["region"]) << "," << state << ","
-          << Cell(Number(e, "mean_m")) << "," << Cell(Number(e, "rms_m")) << "," << Cell(Number(e, "max_m"))
-          << "," << Cell(Number(e, "p95_m")) << "\n";
+          << CsvNumber(Number(e, "mean_m")) << "," << CsvNumber(Number(e, "rms_m")) << "," << CsvNumber(Number(e, "max_m"))
+          << "," << CsvNumber(Number(e, "p95_m")) << "\n";
       }
     data_io::WriteFileAtomically(out + "/regions.csv", c.str());
   }

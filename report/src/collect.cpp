@@ -30,13 +30,13 @@
 #include "respira/data_io/mesh_io.h"
 #include "respira/data_io/scene.h"
 #include "respira/registration/placement.h"
-#include "scene/json_node.h"
+#include "respira/data_io/json_node.h"
 
 namespace respira::report {
 
 namespace fs = std::filesystem;
-using data_io::scene_internal::Json;
-using data_io::scene_internal::Node;
+using data_io::strict_json::Json;
+using data_io::strict_json::Node;
 
 namespace {
 
@@ -44,7 +44,7 @@ constexpr size_t kMaxJsonBytes = size_t(256) << 20;
 
 std::optional<Json> ReadJsonIfPresent(const std::string& path) {
   if (!fs::exists(path)) return std::nullopt;
-  return data_io::scene_internal::ParseJson(data_io::ReadFileToString(path, kMaxJsonBytes), path);
+  return data_io::strict_json::ParseJson(data_io::ReadFileToString(path, kMaxJsonBytes), path);
 }
 
 // A number that may be absent or null (NaN then): the writers print

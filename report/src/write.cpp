@@ -8,21 +8,25 @@
 #include "report_data.h"
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/vtk_output.h"
+#include "table_text.h"
 
 namespace respira::report {
 
 namespace {
 
+using internal::CsvNumber;
+using internal::CsvText;
+using internal::JsonNumber;
+
 using Json = nlohmann::json;
 
-Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 Json StatsJson(const ErrorStats& s) {
   return {{"count", s.count},
-          {"mean_m", Num(s.mean_m)},
-          {"rms_m", Num(s.rms_m)},
-          {"max_m", Num(s.max_m)},
-          {"p95_m", Num(s.p95_m)}};
+          {"mean_m", JsonNumber(s.mean_m)},
+          {"rms_m", JsonNumber(s.rms_m)},
+          {"max_m", JsonNumber(s.max_m)},
+          {"p95_m", JsonNumber(s.p95_m)}};
 }
 
 Json StatesJson(const StateErrors& e) {
@@ -42,16 +46,16 @@ Json ReportJson(const ReportData& d) {
   Json params = Json::array();
   for (const auto& p : d.parameters) {
     Json q{{"name", p.name},
-           {"value", Num(p.value)},
-           {"standard_error", Num(p.standard_error)},
+           {"value", JsonNumber(p.value)},
+           {"standard_error", JsonNumber(p.standard_error)},
            {"ci95", std::isfinite(p.ci95_lo) ? Json::array({p.ci95_lo, p.ci95_hi}) : Json(nullptr)},
            {"identifiable", p.identifiable},
            {"at_bound", p.at_bound},
-           {"lower", Num(p.lower)},
-           {"upper", Num(p.upper)}};
+           {"lower", JsonNumber(p.lower)},
+           {"upper", JsonNumber(p.upper)}};
     if (std::isfinite(p.truth)) {
       q["truth"] = p.truth;
-      q["relative_error"] = Num(p.truth != 0 ? (p.value - p.truth) / p.truth : NAN);
+      q["relative_error"] = JsonNumber(p.truth != 0 ? (p.value - p.truth) / p.truth : NAN);
     }
     params.push_back(q);
   }
@@ -76,24 +80,24 @@ Json ReportJson(const ReportData& d) {
   Json surfaces = Json::array();
   for (const auto& s : d.surfaces)
     surfaces.push_back({{"phase", s.phase},
-                        {"time_s", Num(s.time_s)},
+                        {"time_s", JsonNumber(s.time_s)},
                         {"state", s.state},
                         {"count", s.stats.count},
-                        {"mean_m", Num(s.stats.mean_m)},
-                        {"rms_m", Num(s.stats.rms_m)},
-                        {"max_m", Num(s.stats.max_m)},
-                        {"p95_m", Num(s.stats.p95_m)},
-                        {"hausdorff_m", Num(s.hausdorff_m)}});
+                        {"mean_m", JsonNumber(s.stats.mean_m)},
+                        {"rms_m", JsonNumber(s.stats.rms_m)},
+                        {"max_m", JsonNumber(s.stats.max_m)},
+                        {"p95_m", JsonNumber(s.stats.p95_m)},
+                        {"hausdorff_m", JsonNumber(s.hausdorff_m)}});
   j["errors"] = {{"markers", markers}, {"per_marker", each}, {"regions", regions}, {"surfaces", surfaces}};
   const LoopData& L = d.loop;
-  j["loop"] = {{"hysteresis_area_measured", Num(L.hysteresis_area_measured_J)},
-               {"hysteresis_area_simulated", Num(L.hysteresis_area_simulated_J)},
+  j["loop"] = {{"hysteresis_area_measured", JsonNumber(L.hysteresis_area_measured_J)},
+               {"hysteresis_area_simulated", JsonNumber(L.hysteresis_area_simulated_J)},
                {"hysteresis_area_unit", "J (Pa m3)"},
-               {"compliance_m3_per_Pa", Num(L.compliance_m3_per_Pa)},
-               {"compliance_measured_m3_per_Pa", Num(L.compliance_measured_m3_per_Pa)},
-               {"tidal_volume_m3", Num(L.tidal_volume_m3)},
-               {"tidal_volume_measured_m3", Num(L.tidal_volume_measured_m3)},
-               {"r_squared", Num(L.r_squared)},
+               {"compliance_m3_per_Pa", JsonNumber(L.compliance_m3_per_Pa)},
+               {"compliance_measured_m3_per_Pa", JsonNumber(L.compliance_measured_m3_per_Pa)},
+               {"tidal_volume_m3", JsonNumber(L.tidal_volume_m3)},
+               {"tidal_volume_measured_m3", JsonNumber(L.tidal_volume_measured_m3)},
+               {"r_squared", JsonNumber(L.r_squared)},
                {"columns",
                 {{"measured_volume", L.volume_column},
                  {"measured_pressure", L.pressure_column},
@@ -102,27 +106,13 @@ Json ReportJson(const ReportData& d) {
   j["warnings"] = d.warnings;
   j["stages"] = Json::array();
   for (const auto& s : d.stages)
-    j["stages"].push_back({{"name", s.name}, {"status", s.status}, {"wall_time_s", Num(s.wall_time_s)}});
+    j["stages"].push_back({{"name", s.name}, {"status", s.status}, {"wall_time_s", JsonNumber(s.wall_time_s)}});
   return j;
 }
 
-std::string Cell(double v) {
-  if (!std::isfinite(v)) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string CsvText(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
 void StatsCells(std::ostringstream& o, const ErrorStats& s) {
-  o << "," << s.count << "," << Cell(s.mean_m) << "," << Cell(s.rms_m) << "," << Cell(s.max_m) << ","
-    << Cell(s.p95_m);
+  o << "," << s.count << "," << CsvNumber(s.mean_m) << "," << CsvNumber(s.rms_m) << "," << CsvNumber(s.max_m) << ","
+    << CsvNumber(s.p95_m);
 }
 
 void WriteCsvTables(const std::string& dir, const ReportData& d) {
@@ -160,9 +150,9 @@ void WriteCsvTables(const std::string& dir, const ReportData& d) {
     std::ostringstream o;
     o << "phase,time_s,state," << stats_header << ",hausdorff_m\n";
     for (const auto& s : d.surfaces) {
-      o << s.phase << "," << Cell(s.time_s) << "," << s.state;
+      o << s.phase << "," << CsvNumber(s.time_s) << "," << s.state;
       StatsCells(o, s.stats);
-      o << "," << Cell(s.hausdorff_m) << "\n";
+      o << "," << CsvNumber(s.hausdorff_m) << "\n";
     }
     data_io::WriteFileAtomically(dir + "/surface_distances.csv", o.str());
   }
@@ -172,8 +162,8 @@ void WriteCsvTables(const std::string& dir, const ReportData& d) {
     for (const auto& l : d.series.labels) o << "," << CsvText(l + ".error_m");
     o << "\n";
     for (Eigen::Index r = 0; r < d.series.error_m.rows(); ++r) {
-      o << Cell(d.series.time_s[static_cast<size_t>(r)]);
-      for (Eigen::Index c = 0; c < d.series.error_m.cols(); ++c) o << "," << Cell(d.series.error_m(r, c));
+      o << CsvNumber(d.series.time_s[static_cast<size_t>(r)]);
+      for (Eigen::Index c = 0; c < d.series.error_m.cols(); ++c) o << "," << CsvNumber(d.series.error_m(r, c));
       o << "\n";
     }
     data_io::WriteFileAtomically(dir + "/marker_error_over_time.csv", o.str());
@@ -182,21 +172,21 @@ void WriteCsvTables(const std::string& dir, const ReportData& d) {
     std::ostringstream o;
     o << "name,value,standard_error,ci95_lo,ci95_hi,lower,upper,identifiable,at_bound,truth\n";
     for (const auto& p : d.parameters)
-      o << CsvText(p.name) << "," << Cell(p.value) << "," << Cell(p.standard_error) << "," << Cell(p.ci95_lo)
-        << "," << Cell(p.ci95_hi) << "," << Cell(p.lower) << "," << Cell(p.upper) << ","
-        << (p.identifiable ? 1 : 0) << "," << (p.at_bound ? 1 : 0) << "," << Cell(p.truth) << "\n";
+      o << CsvText(p.name) << "," << CsvNumber(p.value) << "," << CsvNumber(p.standard_error) << "," << CsvNumber(p.ci95_lo)
+        << "," << CsvNumber(p.ci95_hi) << "," << CsvNumber(p.lower) << "," << CsvNumber(p.upper) << ","
+        << (p.identifiable ? 1 : 0) << "," << (p.at_bound ? 1 : 0) << "," << CsvNumber(p.truth) << "\n";
     data_io::WriteFileAtomically(dir + "/parameters.csv", o.str());
   }
   {
     const LoopData& L = d.loop;
     std::ostringstream o;
     o << "quantity,measured,simulated,unit\n"
-      << "hysteresis_area," << Cell(L.hysteresis_area_measured_J) << ","
-      << Cell(L.hysteresis_area_simulated_J) << ",J\n"
-      << "compliance_at_mid_volume," << Cell(L.compliance_measured_m3_per_Pa) << ","
-      << Cell(L.compliance_m3_per_Pa) << ",m3_per_Pa\n"
-      << "tidal_volume," << Cell(L.tidal_volume_measured_m3) << "," << Cell(L.tidal_volume_m3) << ",m3\n"
-      << "r_squared_volume,," << Cell(L.r_squared) << ",1\n";
+      << "hysteresis_area," << CsvNumber(L.hysteresis_area_measured_J) << ","
+      << CsvNumber(L.hysteresis_area_simulated_J) << ",J\n"
+      << "compliance_at_mid_volume," << CsvNumber(L.compliance_measured_m3_per_Pa) << ","
+      << CsvNumber(L.compliance_m3_per_Pa) << ",m3_per_Pa\n"
+      << "tidal_volume," << CsvNumber(L.tidal_volume_measured_m3) << "," << CsvNumber(L.tidal_volume_m3) << ",m3\n"
+      << "r_squared_volume,," << CsvNumber(L.r_squared) << ",1\n";
     data_io::WriteFileAtomically(dir + "/loop.csv", o.str());
   }
 }

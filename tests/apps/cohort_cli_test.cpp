@@ -13,18 +13,13 @@
 #include <sstream>
 
 #include "apps/cli_test_util.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using respira::testing::ReadText;
 
 class CohortCli : public respira::testing::CliTempDir {
  protected:
@@ -49,7 +44,7 @@ TEST_F(CohortCli, FailuresDoNotStopTheOthersAndCarryTheFitsMessage) {
   EXPECT_NE(out.find("3 subject(s): 0 completed now, 0 already completed, 3 failed (S01, S02, S03)"),
             std::string::npos)
       << out;
-  const Json cohort = Json::parse(Read(dir_ + "/run/cohort.json"));
+  const Json cohort = Json::parse(ReadText(dir_ + "/run/cohort.json"));
   ASSERT_EQ(cohort["subjects"].size(), 3u);
   for (const Json& s : cohort["subjects"]) {
     EXPECT_EQ(s["outcome"], "failed");
@@ -63,13 +58,13 @@ TEST_F(CohortCli, FailuresDoNotStopTheOthersAndCarryTheFitsMessage) {
   EXPECT_NE(cohort["subjects"][1]["reason"].get<std::string>().find("/version"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir_ + "/run/logs/S02.log"));
   const std::string joblog =
-      Read(dir_ + "/run/joblog.tsv");  // GNU parallel's: a header and one row per subject
+      ReadText(dir_ + "/run/joblog.tsv");  // GNU parallel's: a header and one row per subject
   EXPECT_EQ(std::count(joblog.begin(), joblog.end(), '\n'), 4) << joblog;
 
   // The cohort table lists the three failures with their reasons.
   std::string report;
   EXPECT_EQ(Respira("report --cohort '" + dir_ + "/run'", &report), 0) << report;
-  const Json table = Json::parse(Read(dir_ + "/run/report/report.json"));
+  const Json table = Json::parse(ReadText(dir_ + "/run/report/report.json"));
   ASSERT_EQ(table["failures"].size(), 3u);
   EXPECT_EQ(table["failures"][2]["reason"], cohort["subjects"][2]["reason"]);
 
@@ -97,7 +92,7 @@ TEST_F(CohortCli, SlurmWritesAJobArrayOfPlainFits) {
       << out;
   const std::string script = dir_ + "/run/cohort.sbatch";
   EXPECT_NE(out.find("sbatch '" + script + "'"), std::string::npos) << out;
-  const std::string text = Read(script);
+  const std::string text = ReadText(script);
   EXPECT_NE(text.find("#SBATCH --array=0-2\n"), std::string::npos);
   EXPECT_NE(text.find("#SBATCH --time=01:00:00\n"), std::string::npos);
   EXPECT_NE(text.find("#SBATCH --cpus-per-task=3\n"), std::string::npos);

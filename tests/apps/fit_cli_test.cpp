@@ -20,19 +20,14 @@
 #include "apps/cli_test_util.h"
 #include "respira/data_io/markers.h"
 #include "respira/data_io/scene.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
+using respira::testing::ReadText;
 using respira::testing::RunRespira;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class FitCli : public ::testing::Test {
  protected:
@@ -100,7 +95,7 @@ TEST_F(FitCli, RunsResumesAndLogsJson) {
   const std::string config = Config("fit.json", 0.05);
   std::string out;
   ASSERT_EQ(RunRespira("fit '" + config + "' --out '" + Path("run") + "'", &out), 0) << out;
-  const Json fit = Json::parse(Read(Path("run/fit.json")));
+  const Json fit = Json::parse(ReadText(Path("run/fit.json")));
   EXPECT_EQ(fit["status"], "completed");
   ASSERT_EQ(fit["stages"].size(), 6u);
   EXPECT_EQ(fit["stages"][0]["status"], "skipped");  // no MRI
@@ -108,13 +103,13 @@ TEST_F(FitCli, RunsResumesAndLogsJson) {
   EXPECT_EQ(fit["stages"][3]["status"], "skipped");  // no calibration
   EXPECT_EQ(fit["stages"][4]["status"], "completed");
   EXPECT_EQ(fit["clock"]["method"], "none");
-  const Json reg = Json::parse(Read(Path("run/register/registration.json")));
+  const Json reg = Json::parse(ReadText(Path("run/register/registration.json")));
   EXPECT_NEAR(reg["similarity"]["matrix"][1][3].get<double>(), 0.02, 1e-3);
   // The final simulation ran the subject scene (no calibration) for 0.05 s.
-  const Json sim = Json::parse(Read(Path("run/simulate/summary.json")));
+  const Json sim = Json::parse(ReadText(Path("run/simulate/summary.json")));
   EXPECT_EQ(sim["termination_type"], "completed");
   EXPECT_EQ(sim["steps"], 50);
-  const Json manifest = Json::parse(Read(Path("run/.respira_manifest.json")));
+  const Json manifest = Json::parse(ReadText(Path("run/.respira_manifest.json")));
   EXPECT_EQ(manifest["format"], "respira-run-manifest");
 
   // The rerun resumes every stage; --log-json gives one JSON object per line.
@@ -144,7 +139,7 @@ TEST_F(FitCli, RunsResumesAndLogsJson) {
   out.clear();
   EXPECT_EQ(RunRespira("fit '" + config + "' --out '" + Path("foreign") + "'", &out), 2) << out;
   EXPECT_NE(out.find("respira did not write"), std::string::npos) << out;
-  EXPECT_EQ(Read(Path("foreign/notes.txt")), "mine");
+  EXPECT_EQ(ReadText(Path("foreign/notes.txt")), "mine");
 }
 
 // SIGTERM during the final simulation: exit 143, fit.json "incomplete", no
@@ -172,13 +167,13 @@ TEST_F(FitCli, SigtermLeavesAnIncompleteRunThatResumes) {
   };
   while (rows() < 4 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_GE(rows(), 4) << Read(log);
+  ASSERT_GE(rows(), 4) << ReadText(log);
   ASSERT_EQ(::kill(pid, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << Read(log);
-  EXPECT_EQ(WEXITSTATUS(status), 143) << Read(log);
-  const Json fit = Json::parse(Read(run + "/fit.json"));
+  ASSERT_TRUE(WIFEXITED(status)) << ReadText(log);
+  EXPECT_EQ(WEXITSTATUS(status), 143) << ReadText(log);
+  const Json fit = Json::parse(ReadText(run + "/fit.json"));
   EXPECT_EQ(fit["status"], "incomplete");
   EXPECT_FALSE(fs::exists(run + "/.staging-simulate"));
   EXPECT_FALSE(fs::exists(run + "/simulate"));
@@ -188,8 +183,8 @@ TEST_F(FitCli, SigtermLeavesAnIncompleteRunThatResumes) {
   std::string out;
   ASSERT_EQ(RunRespira("fit '" + Config("long.json", 0.05) + "' --out '" + run + "'", &out), 0) << out;
   EXPECT_EQ(fs::last_write_time(run + "/register/.stage.json"), registered_at);
-  EXPECT_EQ(Json::parse(Read(run + "/fit.json"))["status"], "completed");
-  EXPECT_EQ(Json::parse(Read(run + "/fit.json"))["stages"][1]["resumed"], true);
+  EXPECT_EQ(Json::parse(ReadText(run + "/fit.json"))["status"], "completed");
+  EXPECT_EQ(Json::parse(ReadText(run + "/fit.json"))["stages"][1]["resumed"], true);
 }
 
 }  // namespace

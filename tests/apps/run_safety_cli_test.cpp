@@ -17,19 +17,14 @@
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/nifti.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
+using respira::testing::ReadText;
 using respira::testing::ReadCsv;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class RunSafety : public respira::testing::CliTempDir {
  protected:
@@ -117,7 +112,7 @@ TEST_F(RunSafety, DurationNotAMultipleOfTheStepWarnsWhatRuns) {
                "steps, to t = 0.0012 s"),
       std::string::npos)
       << out;
-  const Json s = Json::parse(Read(Path("run/summary.json")));
+  const Json s = Json::parse(ReadText(Path("run/summary.json")));
   EXPECT_EQ(s["steps"], 3);
   EXPECT_NEAR(s["simulated_time_s"].get<double>(), 0.0012, 1e-15);
   EXPECT_EQ(s["warnings"][0].get<std::string>().rfind("duration_s = 0.001 s", 0), 0u) << s["warnings"];
@@ -125,7 +120,7 @@ TEST_F(RunSafety, DurationNotAMultipleOfTheStepWarnsWhatRuns) {
 
 TEST_F(RunSafety, CompartmentWithAllElementsFixedIsABuildError) {
   MakeSphere();
-  Json scene = Json::parse(Read(Path("s/scene.json")));
+  Json scene = Json::parse(ReadText(Path("s/scene.json")));
   scene["constraints"] =
       Json::array({{{"type", "fixed"}, {"name", "all"}, {"elements", {{"region", "sphere"}}}}});
   scene["loads"] = Json::array();
@@ -163,7 +158,7 @@ TEST_F(RunSafety, ProjectedSizeMatchesWhatIsWritten) {
       << out;
   const size_t at = out.find("projected output: ");
   ASSERT_NE(at, std::string::npos) << out;
-  const Json s = Json::parse(Read(Path("run/summary.json")));
+  const Json s = Json::parse(ReadText(Path("run/summary.json")));
   // "projected output: R monitor rows (...), F frame(s) of up to ..."
   long long rows = 0, frames = 0;
   ASSERT_EQ(std::sscanf(out.c_str() + at, "projected output: %lld monitor rows", &rows), 1);
@@ -194,7 +189,7 @@ TEST_F(RunSafety, CheckValidatesAndWritesNothing) {
   EXPECT_FALSE(fs::exists(Path("run")));
   EXPECT_TRUE(StagingDirs().empty());
   // A bad scene: exit 2.
-  Json scene = Json::parse(Read(Path("s/scene.json")));
+  Json scene = Json::parse(ReadText(Path("s/scene.json")));
   scene["regions"][0]["mass_kg"] = -1;
   std::ofstream(Path("s/bad.json")) << scene.dump(2);
   out.clear();
@@ -221,9 +216,9 @@ TEST_F(RunSafety, ForeignDirectoryIsRefusedUnlessForcedAndItsFilesAreKept) {
   out.clear();
   ASSERT_EQ(Cli(run + " --force", &out), 0) << out;
   EXPECT_TRUE(fs::exists(Path("mine/summary.json")));
-  EXPECT_EQ(Read(Path("mine/frames/frame_000001.vtp.kept")), "the user's") << out;
+  EXPECT_EQ(ReadText(Path("mine/frames/frame_000001.vtp.kept")), "the user's") << out;
   EXPECT_NE(out.find("kept (not respira's)"), std::string::npos) << out;
-  const Json manifest = Json::parse(Read(Path("mine/.respira_manifest.json")));
+  const Json manifest = Json::parse(ReadText(Path("mine/.respira_manifest.json")));
   EXPECT_EQ(manifest["format"], "respira-run-manifest");
   EXPECT_NE(manifest["command"].get<std::string>().find("respira simulate"), std::string::npos);
   for (const auto& f : manifest["files"])
@@ -266,7 +261,7 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
   std::string out;
   // An earlier, complete run of 0.5 s (about 50 frames) in the same directory.
   ASSERT_EQ(Cli("simulate '" + Path("s/scene.json") + "' --out '" + Path("run") + "'", &out), 0) << out;
-  const Json earlier = Json::parse(Read(Path("run/summary.json")));
+  const Json earlier = Json::parse(ReadText(Path("run/summary.json")));
   const int earlier_frames = earlier["outputs"]["frames"].get<int>();
 
   // A long run (1000 s) into it, stopped by SIGTERM once it has written a few monitor rows.
@@ -278,13 +273,13 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
   while (LineCount(partial) < 4 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_GE(LineCount(partial), 4u) << Read(Path("log.txt"));
+  ASSERT_GE(LineCount(partial), 4u) << ReadText(Path("log.txt"));
   // While it runs, the earlier run is intact.
-  EXPECT_EQ(Read(Path("run/summary.json")), earlier.dump(2) + "\n");
+  EXPECT_EQ(ReadText(Path("run/summary.json")), earlier.dump(2) + "\n");
   ASSERT_EQ(::kill(pid, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  const std::string log = Read(Path("log.txt"));
+  const std::string log = ReadText(Path("log.txt"));
   ASSERT_TRUE(WIFEXITED(status)) << log;
   EXPECT_EQ(WEXITSTATUS(status), 143) << log;
   EXPECT_NE(log.find("interrupted by SIGTERM"), std::string::npos) << log;
@@ -292,7 +287,7 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
   // One consistent run: the new summary, no .partial, no staging directory.
   EXPECT_TRUE(StagingDirs().empty());
   EXPECT_FALSE(fs::exists(Path("run/monitors.csv.partial")));
-  const Json s = Json::parse(Read(Path("run/summary.json")));
+  const Json s = Json::parse(ReadText(Path("run/summary.json")));
   EXPECT_EQ(s["termination_type"], "interrupted");
   ASSERT_TRUE(s["stop_reason"].is_object()) << s.dump(2);
   EXPECT_EQ(s["stop_reason"]["what"], "interrupted by SIGTERM");
@@ -314,7 +309,7 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
     EXPECT_EQ(e.path().extension(), ".vtp");
   }
   EXPECT_EQ(on_disk, frames);
-  const std::string pvd = Read(Path("run/simulation.pvd"));
+  const std::string pvd = ReadText(Path("run/simulation.pvd"));
   char last[32];
   std::snprintf(last, sizeof last, "frame_%06d.vtp", frames - 1);
   EXPECT_NE(pvd.find(last), std::string::npos) << pvd;
@@ -323,7 +318,7 @@ TEST_F(RunSafety, SigtermMidRunLeavesOneConsistentRun) {
   std::cout << "interrupted after " << steps << " steps, " << frames
             << " frames (earlier run: " << earlier_frames << " frames)\n";
   // The manifest lists exactly the run's files.
-  const Json manifest = Json::parse(Read(Path("run/.respira_manifest.json")));
+  const Json manifest = Json::parse(ReadText(Path("run/.respira_manifest.json")));
   EXPECT_EQ(static_cast<int>(manifest["files"].size()), frames + 3);  // + monitors, pvd, summary
 }
 
@@ -338,13 +333,13 @@ TEST_F(RunSafety, SigintStopsAtAStepAndExits130) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
   while (LineCount(partial) < 3 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_GE(LineCount(partial), 3u) << Read(Path("log.txt"));
+  ASSERT_GE(LineCount(partial), 3u) << ReadText(Path("log.txt"));
   ASSERT_EQ(::kill(pid, SIGINT), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << Read(Path("log.txt"));
-  EXPECT_EQ(WEXITSTATUS(status), 130) << Read(Path("log.txt"));
-  const Json s = Json::parse(Read(Path("run/summary.json")));
+  ASSERT_TRUE(WIFEXITED(status)) << ReadText(Path("log.txt"));
+  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadText(Path("log.txt"));
+  const Json s = Json::parse(ReadText(Path("run/summary.json")));
   EXPECT_EQ(s["termination_type"], "interrupted");
   EXPECT_EQ(s["stop_reason"]["what"], "interrupted by SIGINT");
   EXPECT_EQ(static_cast<int>(ReadCsv(Path("run/monitors.csv")).rows.size()),
@@ -373,8 +368,8 @@ TEST_F(RunSafety, ImportMriReplacesTheEarlierImport) {
   for (const char* f :
        {"diaphragm_phase01.vtp", "diaphragm_phase01.ply", "diaphragm_phase02.vtp", "diaphragm_phase02.ply"})
     EXPECT_FALSE(fs::exists(Path("dome/") + f)) << f;
-  EXPECT_EQ(Json::parse(Read(Path("dome/summary.json")))["phases"].size(), 1u);
-  const Json manifest = Json::parse(Read(Path("dome/.respira_manifest.json")));
+  EXPECT_EQ(Json::parse(ReadText(Path("dome/summary.json")))["phases"].size(), 1u);
+  const Json manifest = Json::parse(ReadText(Path("dome/.respira_manifest.json")));
   EXPECT_EQ(manifest["files"],
             Json::parse(R"(["diaphragm.pvd", "diaphragm_phase00.ply", "diaphragm_phase00.vtp", "summary.json"])"));
   EXPECT_TRUE(StagingDirs().empty());

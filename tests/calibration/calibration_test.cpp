@@ -414,6 +414,25 @@ TEST(Calibration, CalibrateCommandWritesItsOutputsAndSaysWhenItDidNotConverge) {
   EXPECT_GT(result["forward_simulations"]["jet"].get<int>(), 0);
   EXPECT_EQ(result["data"][0]["rows"].size(), 101u);
   EXPECT_TRUE(fs::exists(dir + "/out/fitted_scene.json"));
+  {
+    // Mesh paths relative to out/: the experiment's folder moved as a whole
+    // still simulates.
+    const Json fitted = Json::parse(std::ifstream(dir + "/out/fitted_scene.json"));
+    int meshes = 0;
+    for (const Json& r : fitted["regions"])
+      if (r.contains("mesh")) {
+        EXPECT_TRUE(fs::path(r["mesh"]["file"].get<std::string>()).is_relative()) << r["mesh"];
+        ++meshes;
+      }
+    EXPECT_GT(meshes, 0);
+    const std::string moved = dir + "_moved";
+    fs::remove_all(moved);
+    fs::rename(dir, moved);
+    std::string check;
+    EXPECT_EQ(respira::testing::RunRespira("simulate --check '" + moved + "/out/fitted_scene.json'", &check), 0)
+        << check;
+    fs::rename(moved, dir);
+  }
   EXPECT_TRUE(fs::exists(dir + "/out/run/summary.json"));
   EXPECT_TRUE(fs::exists(dir + "/out/run/monitors.csv"));
   out.clear();

@@ -15,24 +15,15 @@
 #include <sstream>
 
 #include "respira/data_io/error.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 namespace pl = respira::pipeline;
 using Json = nlohmann::json;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void Write(const std::string& path, const std::string& text) {
-  fs::create_directories(fs::path(path).parent_path());
-  std::ofstream(path) << text;
-}
+using respira::testing::ReadText;
+using respira::testing::WriteText;
 
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;
@@ -75,11 +66,11 @@ class Cohort : public ::testing::Test {
             .string();
     fs::remove_all(dir_);
     fs::create_directories(dir_ + "/configs");
-    Write(dir_ + "/fit.sh", kStandIn);
+    WriteText(dir_ + "/fit.sh", kStandIn);
     fs::permissions(dir_ + "/fit.sh", fs::perms::owner_all);
-    for (const char* id : {"S01", "S02", "S03"}) Write(dir_ + "/configs/" + id + ".json", "{}\n");
-    Write(dir_ + "/configs/S02.json", "{\"fail\": true}\n");
-    Write(dir_ + "/subjects.csv",
+    for (const char* id : {"S01", "S02", "S03"}) WriteText(dir_ + "/configs/" + id + ".json", "{}\n");
+    WriteText(dir_ + "/configs/S02.json", "{\"fail\": true}\n");
+    WriteText(dir_ + "/subjects.csv",
           "id,config\nS01,configs/S01.json\nS02,configs/S02.json\nS03,configs/S03.json\n");
   }
   void TearDown() override {
@@ -94,7 +85,7 @@ class Cohort : public ::testing::Test {
   }
   // The message of the IoError ReadCohort throws for a CSV of `text`.
   std::string CsvError(const std::string& text) {
-    Write(dir_ + "/bad.csv", text);
+    WriteText(dir_ + "/bad.csv", text);
     try {
       pl::ReadCohort(dir_ + "/bad.csv");
     } catch (const respira::data_io::IoError& e) {
@@ -106,7 +97,7 @@ class Cohort : public ::testing::Test {
 };
 
 TEST_F(Cohort, ReadsSubjectsWithConfigsRelativeToTheCsv) {
-  Write(dir_ + "/s.csv",
+  WriteText(dir_ + "/s.csv",
         "# a study\nconfig , id\n\nconfigs/S01.json,S01\r\n" + dir_ + "/configs/S03.json,b-2.x\n");
   const pl::CohortPlan plan = pl::ReadCohort(dir_ + "/s.csv");
   ASSERT_EQ(plan.subjects.size(), 2u);
@@ -162,7 +153,7 @@ TEST_F(Cohort, GnuParallelRunsAllAFailureStopsNoOtherAndARerunRunsOnlyIt) {
   EXPECT_FALSE(first.IsSolutionUsable());
   EXPECT_EQ(first.BriefReport(), "3 subject(s): 2 completed now, 0 already completed, 1 failed (S02)");
   // GNU parallel's joblog: a header and one row per subject, S02's exit value 2.
-  const std::vector<std::string> joblog = Lines(Read(out + "/joblog.tsv"));
+  const std::vector<std::string> joblog = Lines(ReadText(out + "/joblog.tsv"));
   ASSERT_EQ(joblog.size(), 4u);
   EXPECT_EQ(joblog[0].rfind("Seq\tHost\tStarttime\tJobRuntime", 0), 0u);
   int failed_rows = 0;
@@ -179,18 +170,18 @@ TEST_F(Cohort, GnuParallelRunsAllAFailureStopsNoOtherAndARerunRunsOnlyIt) {
   }
   EXPECT_EQ(failed_rows, 1);
   // Each subject ran once, with the extra argument, its output in its own log.
-  std::vector<std::string> runs = Lines(Read(out + "/runs.txt"));
+  std::vector<std::string> runs = Lines(ReadText(out + "/runs.txt"));
   std::sort(runs.begin(), runs.end());
   EXPECT_EQ(runs, (std::vector<std::string>{"S01 --quiet", "S02 --quiet", "S03 --quiet"}));
-  EXPECT_NE(Read(out + "/logs/S02.log").find("fitting " + dir_ + "/configs/S02.json"), std::string::npos);
-  const Json cohort = Json::parse(Read(out + "/cohort.json"));
+  EXPECT_NE(ReadText(out + "/logs/S02.log").find("fitting " + dir_ + "/configs/S02.json"), std::string::npos);
+  const Json cohort = Json::parse(ReadText(out + "/cohort.json"));
   EXPECT_EQ(cohort["format"], "respira-cohort");
   ASSERT_EQ(cohort["subjects"].size(), 3u);
   EXPECT_EQ(cohort["subjects"][1]["outcome"], "failed");
   EXPECT_EQ(cohort["subjects"][1]["reason"], first.subjects[1].reason);
 
   // Fix S02 and resubmit: only S02 runs (S01, S03 are completed).
-  Write(dir_ + "/configs/S02.json", "{}\n");
+  WriteText(dir_ + "/configs/S02.json", "{}\n");
   const pl::CohortRunSummary second = pl::RunCohortLocal(Plan(), out, options);
   EXPECT_EQ(second.completed, 1);
   EXPECT_EQ(second.already_completed, 2);
@@ -198,30 +189,30 @@ TEST_F(Cohort, GnuParallelRunsAllAFailureStopsNoOtherAndARerunRunsOnlyIt) {
   EXPECT_EQ(second.subjects[1].outcome, pl::SubjectOutcome::kCompleted);
   EXPECT_EQ(second.subjects[0].outcome, pl::SubjectOutcome::kAlreadyCompleted);
   EXPECT_TRUE(second.IsSolutionUsable());
-  const std::vector<std::string> rerun_log = Lines(Read(out + "/joblog.tsv"));
+  const std::vector<std::string> rerun_log = Lines(ReadText(out + "/joblog.tsv"));
   ASSERT_EQ(rerun_log.size(), 2u);
   EXPECT_NE(rerun_log[1].find("/S02"), std::string::npos);
-  EXPECT_EQ(Lines(Read(out + "/runs.txt")).size(), 4u);
+  EXPECT_EQ(Lines(ReadText(out + "/runs.txt")).size(), 4u);
 
   // Everything completed: a third run starts nothing.
   const pl::CohortRunSummary third = pl::RunCohortLocal(Plan(), out, options);
   EXPECT_EQ(third.already_completed, 3);
   EXPECT_EQ(third.joblog, "");
-  EXPECT_EQ(Lines(Read(out + "/runs.txt")).size(), 4u);
+  EXPECT_EQ(Lines(ReadText(out + "/runs.txt")).size(), 4u);
 }
 
 TEST_F(Cohort, AnIncompleteFitIsRerun) {
   const std::string out = dir_ + "/out";
-  Write(dir_ + "/configs/S02.json", "{}\n");
+  WriteText(dir_ + "/configs/S02.json", "{}\n");
   for (const char* id : {"S01", "S02", "S03"})
-    Write(out + "/" + id + "/fit.json",
+    WriteText(out + "/" + id + "/fit.json",
           std::string("{\"status\": \"") + (id[2] == '1' ? "incomplete" : "completed") + "\"}");
   EXPECT_EQ(pl::SubjectFitStatus(out, "S01"), "incomplete");
   EXPECT_EQ(pl::SubjectFitStatus(out, "S04"), "missing");
   const pl::CohortRunSummary s = pl::RunCohortLocal(Plan(), out, pl::CohortRunOptions{});
   EXPECT_EQ(s.completed, 1);
   EXPECT_EQ(s.already_completed, 2);
-  EXPECT_EQ(Lines(Read(out + "/runs.txt")), (std::vector<std::string>{"S01 --quiet"}));
+  EXPECT_EQ(Lines(ReadText(out + "/runs.txt")), (std::vector<std::string>{"S01 --quiet"}));
 }
 
 TEST_F(Cohort, NoGnuParallelIsAClearError) {
@@ -241,7 +232,7 @@ TEST_F(Cohort, NoGnuParallelIsAClearError) {
 
 TEST_F(Cohort, SlurmScriptIsAJobArrayOfPlainFits) {
   const std::string out = dir_ + "/out";
-  Write(out + "/S01/fit.json", "{\"status\": \"completed\"}");  // only S02 and S03 are pending
+  WriteText(out + "/S01/fit.json", "{\"status\": \"completed\"}");  // only S02 and S03 are pending
   pl::SlurmOptions options;
   options.time = "02:30:00";
   options.cpus_per_task = 4;
@@ -252,18 +243,18 @@ TEST_F(Cohort, SlurmScriptIsAJobArrayOfPlainFits) {
   EXPECT_EQ(script.submit_command, "sbatch '" + out + "/cohort.sbatch'");
   EXPECT_EQ(Shell("bash -n '" + script.path + "'"), 0);
   std::vector<std::string> sbatch;
-  for (const std::string& line : Lines(Read(script.path)))
+  for (const std::string& line : Lines(ReadText(script.path)))
     if (line.rfind("#SBATCH ", 0) == 0) sbatch.push_back(line.substr(8));
   EXPECT_EQ(sbatch, (std::vector<std::string>{"--job-name=respira-cohort", "--array=0-1", "--time=02:30:00",
                                               "--cpus-per-task=4", "--ntasks=1", "--mem=8G",
                                               "--output=" + out + "/logs/slurm-%A_%a.log"}));
   // Task 1 of the array, run as Slurm would: the stand-in fit of S03.
   EXPECT_EQ(Shell("SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=4 bash '" + script.path + "' > /dev/null"), 0);
-  EXPECT_EQ(Lines(Read(out + "/runs.txt")), (std::vector<std::string>{"S03 --quiet"}));
+  EXPECT_EQ(Lines(ReadText(out + "/runs.txt")), (std::vector<std::string>{"S03 --quiet"}));
   EXPECT_EQ(pl::SubjectFitStatus(out, "S03"), "completed");
   // Outside Slurm the script refuses to run.
   EXPECT_NE(Shell("bash '" + script.path + "' > /dev/null 2>&1"), 0);
-  const Json cohort = Json::parse(Read(out + "/cohort.json"));
+  const Json cohort = Json::parse(ReadText(out + "/cohort.json"));
   EXPECT_EQ(cohort["scheduler"], "slurm");
   EXPECT_EQ(cohort["subjects"][0]["outcome"], "already_completed");
   EXPECT_EQ(cohort["subjects"][1]["outcome"], "queued");
@@ -271,7 +262,7 @@ TEST_F(Cohort, SlurmScriptIsAJobArrayOfPlainFits) {
   // Resubmitting: S02 only.
   const pl::SlurmScript again = pl::WriteSlurmScript(Plan(), out, options);
   EXPECT_EQ(again.ids, (std::vector<std::string>{"S02"}));
-  EXPECT_NE(Read(again.path).find("#SBATCH --array=0-0\n"), std::string::npos);
+  EXPECT_NE(ReadText(again.path).find("#SBATCH --array=0-0\n"), std::string::npos);
   options.time = "2h";
   EXPECT_THROW(pl::WriteSlurmScript(Plan(), out, options), respira::data_io::IoError);
 }

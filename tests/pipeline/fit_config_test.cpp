@@ -113,7 +113,7 @@ TEST_F(FitConfigTest, EachErrorNamesTheFileAndThePointer) {
   ExpectError(j, "/format", "expected \"respira-fit\"");
   j = Valid();
   j["version"] = 2;
-  ExpectError(j, "/version", "only version 1");
+  ExpectError(j, "/version", "unsupported version 2 (this respira reads version 1)");
   j = Valid();
   j["subject"]["mri"]["label_lung"] = Json::array();
   ExpectError(j, "/subject/mri/label_lung", "at least one label");

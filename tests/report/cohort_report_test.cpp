@@ -12,23 +12,14 @@
 
 #include "respira/data_io/error.h"
 #include "respira/report/report.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void Write(const std::string& path, const std::string& text) {
-  fs::create_directories(fs::path(path).parent_path());
-  std::ofstream(path) << text;
-}
+using respira::testing::ReadText;
+using respira::testing::WriteText;
 
 Json Stats(double rms_mm) {
   return {{"mean_m", 0.8e-3 * rms_mm},
@@ -79,15 +70,15 @@ class CohortReport : public ::testing::Test {
     fs::remove_all(dir_);
     const Json done = Json::array({{{"name", "register"}, {"status", "completed"}, {"wall_time_s", 2.0}},
                                    {{"name", "calibrate"}, {"status", "completed"}, {"wall_time_s", 10.5}}});
-    Write(dir_ + "/S01/fit.json", Fit("completed", done).dump());
-    Write(dir_ + "/S01/report/report.json", SubjectReport("S01", 4.0, 3.5, 4.5, 1.5).dump());
-    Write(dir_ + "/S02/fit.json", Fit("failed", Json::array({{{"name", "register"},
+    WriteText(dir_ + "/S01/fit.json", Fit("completed", done).dump());
+    WriteText(dir_ + "/S01/report/report.json", SubjectReport("S01", 4.0, 3.5, 4.5, 1.5).dump());
+    WriteText(dir_ + "/S02/fit.json", Fit("failed", Json::array({{{"name", "register"},
                                                               {"status", "failed"},
                                                               {"wall_time_s", 1.0},
                                                               {"message", "the fit is poor (3 markers)"}}}))
                                       .dump());
-    Write(dir_ + "/S03/fit.json", Fit("completed", done).dump());
-    Write(dir_ + "/S03/report/report.json", SubjectReport("S03", 6.0, 5.0, 7.0, 2.5).dump());
+    WriteText(dir_ + "/S03/fit.json", Fit("completed", done).dump());
+    WriteText(dir_ + "/S03/report/report.json", SubjectReport("S03", 6.0, 5.0, 7.0, 2.5).dump());
   }
   void TearDown() override {
     std::error_code ec;
@@ -100,7 +91,7 @@ TEST_F(CohortReport, OneTableOfParametersErrorsAndFailures) {
   const respira::report::ReportSummary s = respira::report::BuildCohortReport(dir_, {});
   ASSERT_TRUE(s.ok);
   EXPECT_EQ(s.html_path, dir_ + "/report/report.html");
-  const Json j = Json::parse(Read(dir_ + "/report/report.json"));
+  const Json j = Json::parse(ReadText(dir_ + "/report/report.json"));
   EXPECT_EQ(j["format"], "respira-cohort-report");
   ASSERT_EQ(j["subjects"].size(), 3u);  // no cohort.json: the sub-directories with a fit.json, by name
   EXPECT_EQ(j["subjects"][0]["id"], "S01");
@@ -133,14 +124,14 @@ TEST_F(CohortReport, OneTableOfParametersErrorsAndFailures) {
   EXPECT_EQ(j["failures"][0]["reason"], "stage register failed: the fit is poor (3 markers)");
 
   // CSV and HTML carry the same rows.
-  const std::string params = Read(dir_ + "/report/parameters.csv");
+  const std::string params = ReadText(dir_ + "/report/parameters.csv");
   EXPECT_NE(params.find("S03,abdomen_k_N_per_m,6,"), std::string::npos) << params;
   EXPECT_NE(params.find(",5,7,1,0,5\n"), std::string::npos) << params;
-  const std::string regions = Read(dir_ + "/report/regions.csv");
+  const std::string regions = ReadText(dir_ + "/report/regions.csv");
   EXPECT_NE(regions.find("S01,skin,calibrated,0.0012,0.0015,0.003,0.0027"), std::string::npos) << regions;
-  EXPECT_NE(Read(dir_ + "/report/subjects.csv").find("S02,failed,,1,,stage register failed"),
+  EXPECT_NE(ReadText(dir_ + "/report/subjects.csv").find("S02,failed,,1,,stage register failed"),
             std::string::npos);
-  const std::string html = Read(s.html_path);
+  const std::string html = ReadText(s.html_path);
   for (const char* id : {"table-cohort-subjects", "table-cohort-parameters", "table-cohort-parameter-summary",
                          "table-cohort-regions", "table-cohort-failures"})
     EXPECT_NE(html.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
@@ -156,10 +147,10 @@ TEST_F(CohortReport, CohortJsonListsTheSubjectsAndGivesTheReasonsOfThoseNotRun) 
       {"subjects",
        {{{"id", "S01"}, {"outcome", "already_completed"}, {"reason", ""}},
         {{"id", "S04"}, {"outcome", "failed"}, {"reason", "respira: error: S04.json: no such file"}}}}};
-  Write(dir_ + "/cohort.json", cohort.dump());
-  Write(dir_ + "/S03/report/report.json", "{\"format\": ");  // truncated: S03 is not listed, so not read
+  WriteText(dir_ + "/cohort.json", cohort.dump());
+  WriteText(dir_ + "/S03/report/report.json", "{\"format\": ");  // truncated: S03 is not listed, so not read
   const respira::report::ReportSummary s = respira::report::BuildCohortReport(dir_, {});
-  const Json j = Json::parse(Read(dir_ + "/report/report.json"));
+  const Json j = Json::parse(ReadText(dir_ + "/report/report.json"));
   ASSERT_EQ(j["subjects"].size(), 2u);
   EXPECT_EQ(j["subjects"][1]["cohort_outcome"], "failed");
   ASSERT_EQ(j["failures"].size(), 1u);
@@ -167,15 +158,15 @@ TEST_F(CohortReport, CohortJsonListsTheSubjectsAndGivesTheReasonsOfThoseNotRun) 
   EXPECT_EQ(j["failures"][0]["fit_status"], "missing");
 
   // A subject's unreadable report is its failure and a warning, not an exception.
-  Write(dir_ + "/S01/report/report.json", "{\"format\": ");
+  WriteText(dir_ + "/S01/report/report.json", "{\"format\": ");
   const respira::report::ReportSummary t = respira::report::BuildCohortReport(dir_, {});
-  const Json k = Json::parse(Read(dir_ + "/report/report.json"));
+  const Json k = Json::parse(ReadText(dir_ + "/report/report.json"));
   ASSERT_EQ(k["failures"].size(), 2u);
   EXPECT_EQ(k["failures"][0]["reason"].get<std::string>().rfind("unreadable report: ", 0), 0u);
   EXPECT_FALSE(k["warnings"].empty());
 
   // A malformed cohort.json, or a directory that is no cohort, is an error naming the file.
-  Write(dir_ + "/cohort.json", "{\"subjects\": 3}");
+  WriteText(dir_ + "/cohort.json", "{\"subjects\": 3}");
   EXPECT_THROW(respira::report::BuildCohortReport(dir_, {}), respira::data_io::IoError);
   EXPECT_THROW(respira::report::BuildCohortReport(dir_ + "/nope", {}), respira::data_io::IoError);
   fs::create_directories(dir_ + "/empty");

@@ -21,22 +21,27 @@ TEST(ReportCli, RebuildsTheReportOfARunDirectory) {
   std::ifstream in(dir / "report" / "report.json");
   EXPECT_EQ(nlohmann::json::parse(in).at("subject_id"), "SYN01");
 
-  // --quiet: no warnings, the summary only; --log-json: one JSON object per line.
+  // --quiet (apps/log.h, as every command): the summary on stdout and the
+  // warnings, which need attention, on stderr; --log-json: one JSON object per
+  // line on stdout, the summary last with the report's path.
   out.clear();
   EXPECT_EQ(respira::testing::RunRespira("report --quiet '" + dir.string() + "'", &out), 0) << out;
-  EXPECT_EQ(out.find("warning:"), std::string::npos) << out;
+  EXPECT_NE(out.find("respira: warning: calibrate: slow"), std::string::npos) << out;  // on stderr
+  EXPECT_NE(out.find("report written: "), std::string::npos) << out;
   out.clear();
   EXPECT_EQ(respira::testing::RunRespira("report --log-json '" + dir.string() + "'", &out), 0) << out;
   std::istringstream lines(out);
-  std::string line, last_event;
+  std::string line;
+  nlohmann::json summary;
   int objects = 0;
   while (std::getline(lines, line)) {
-    const nlohmann::json j = nlohmann::json::parse(line);  // throws if not one object per line
-    last_event = j.at("event");
+    summary = nlohmann::json::parse(line);  // throws if not one object per line
     ++objects;
   }
   EXPECT_GT(objects, 1);
-  EXPECT_EQ(last_event, "summary");
+  EXPECT_EQ(summary.at("event"), "summary");
+  EXPECT_EQ(summary.at("status"), "ok");
+  EXPECT_EQ(summary.at("html_path"), (dir / "report" / "report.html").string());
 }
 
 TEST(ReportCli, MalformedFileExitsTwoNamingIt) {

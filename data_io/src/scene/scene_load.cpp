@@ -20,14 +20,14 @@
 #include "respira/data_io/mesh_checks.h"
 #include "respira/data_io/mesh_io.h"
 #include "respira/sim/builder.h"
-#include "scene/json_node.h"
+#include "respira/data_io/json_node.h"
 
 namespace respira::data_io {
 
 namespace {
 
-using scene_internal::Json;
-using scene_internal::Node;
+using strict_json::Json;
+using strict_json::Node;
 namespace fs = std::filesystem;
 
 // Names become CSV column prefixes ("sphere.volume_m3") and JSON keys: keep
@@ -74,14 +74,7 @@ class SceneParser {
     const Node root(root_json, "", &file_);
     root.Keys({"format", "version", "description", "simulation", "environment", "regions", "compartments",
                "loads", "constraints", "joints", "links", "contacts", "monitors", "output"});
-    const Node format = root.Required("format");
-    if (format.String() != "respira-scene")
-      format.Fail("expected \"respira-scene\", got \"" + format.String() + "\"");
-    const Node version = root.Required("version");
-    if (version.Integer(0, 1 << 30) != kSceneFormatVersion)
-      version.Fail("unsupported version " + std::to_string(version.Integer(0, 1 << 30)) +
-                   " (this respira reads version " + std::to_string(kSceneFormatVersion) + ")");
-    if (auto d = root.Optional("description")) d->String();
+    strict_json::CheckFormatHeader(root, "respira-scene", kSceneFormatVersion);
 
     Scene scene;
     scene.source = file_;
@@ -781,7 +774,7 @@ class SceneParser {
 }  // namespace
 
 Scene ParseScene(const std::string& json_text, const std::string& name, const std::string& base_dir) {
-  const Json j = scene_internal::ParseJson(json_text, name);
+  const Json j = strict_json::ParseJson(json_text, name);
   SceneParser parser(name, fs::path(base_dir));
   return parser.Parse(j);
 }

@@ -13,17 +13,14 @@
 #include "respira/data_io/atomic_file.h"
 #include "respira/data_io/error.h"
 #include "scene_test_util.h"
+#include "test_files.h"
 
 namespace respira::data_io {
 namespace {
 
 namespace fs = std::filesystem;
-
-void Write(const std::string& path, const std::string& text) {
-  fs::create_directories(fs::path(path).parent_path());
-  std::ofstream(path) << text;
-}
-std::string Read(const std::string& path) { return ReadFileToString(path); }
+using respira::testing::ReadText;
+using respira::testing::WriteText;
 
 // Everything in dir (relative paths, sorted), hidden files included.
 std::vector<std::string> Listing(const std::string& dir) {
@@ -38,7 +35,7 @@ std::vector<std::string> Listing(const std::string& dir) {
 void WriteRun(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files,
               bool force = false) {
   RunDirectory run(dir, {force, "respira test", "0.0 (test)"});
-  for (const auto& [name, text] : files) Write(run.staging() + "/" + name, text);
+  for (const auto& [name, text] : files) WriteText(run.staging() + "/" + name, text);
   EXPECT_TRUE(fs::exists(run.staging()));
   EXPECT_EQ(fs::path(run.staging()).parent_path(), fs::path(dir).parent_path()) << "staging beside DIR";
   run.Commit();
@@ -51,7 +48,7 @@ TEST(RunDirectory, FirstRunCreatesDirectoryWithManifest) {
   WriteRun(dir, {{"summary.json", "{}"}, {"frames/frame_000000.vtp", "f0"}});
   EXPECT_EQ(Listing(dir), (std::vector<std::string>{".respira_manifest.json", "frames",
                                                     "frames/frame_000000.vtp", "summary.json"}));
-  const auto manifest = nlohmann::json::parse(Read(dir + "/.respira_manifest.json"));
+  const auto manifest = nlohmann::json::parse(ReadText(dir + "/.respira_manifest.json"));
   EXPECT_EQ(manifest["command"], "respira test");
   EXPECT_EQ(manifest["respira_version"], "0.0 (test)");
   EXPECT_EQ(RunDirectory::ManifestFiles(dir),
@@ -73,8 +70,8 @@ TEST(RunDirectory, SecondRunReplacesTheFirstAsAWhole) {
   WriteRun(dir, {{"summary.json", "new"}, {"frames/frame_000000.vtp", "0 new"}});
   EXPECT_EQ(Listing(dir), (std::vector<std::string>{".respira_manifest.json", "frames",
                                                     "frames/frame_000000.vtp", "summary.json"}));
-  EXPECT_EQ(Read(dir + "/summary.json"), "new");
-  EXPECT_EQ(Read(dir + "/frames/frame_000000.vtp"), "0 new");
+  EXPECT_EQ(ReadText(dir + "/summary.json"), "new");
+  EXPECT_EQ(ReadText(dir + "/frames/frame_000000.vtp"), "0 new");
 }
 
 TEST(RunDirectory, EarlierRunStaysIntactUntilCommit) {
@@ -83,21 +80,21 @@ TEST(RunDirectory, EarlierRunStaysIntactUntilCommit) {
   WriteRun(dir, {{"summary.json", "old"}, {"monitors.csv", "old"}});
   {
     RunDirectory run(dir, {});
-    Write(run.staging() + "/monitors.csv", "new, half-written");
-    EXPECT_EQ(Read(dir + "/summary.json"), "old");
-    EXPECT_EQ(Read(dir + "/monitors.csv"), "old");
+    WriteText(run.staging() + "/monitors.csv", "new, half-written");
+    EXPECT_EQ(ReadText(dir + "/summary.json"), "old");
+    EXPECT_EQ(ReadText(dir + "/monitors.csv"), "old");
     // destroyed without Commit (an exception during the run)
   }
   EXPECT_EQ(Listing(dir),
             (std::vector<std::string>{".respira_manifest.json", "monitors.csv", "summary.json"}));
-  EXPECT_EQ(Read(dir + "/monitors.csv"), "old");
+  EXPECT_EQ(ReadText(dir + "/monitors.csv"), "old");
   EXPECT_EQ(Listing(root.path()).size(), 4u) << "the staging directory was removed";
 }
 
 TEST(RunDirectory, RefusesADirectoryWithoutManifest) {
   testing::ScratchDir root("rundir_foreign");
   const std::string dir = root / "mine";
-  Write(dir + "/thesis.tex", "precious");
+  WriteText(dir + "/thesis.tex", "precious");
   try {
     RunDirectory run(dir, {});
     FAIL() << "a directory of the user's was accepted";
@@ -113,14 +110,14 @@ TEST(RunDirectory, RefusesADirectoryWithoutManifest) {
   // An empty directory is fine.
   fs::create_directories(root / "empty");
   WriteRun(root / "empty", {{"a.txt", "a"}});
-  EXPECT_EQ(Read(root / "empty/a.txt"), "a");
+  EXPECT_EQ(ReadText(root / "empty/a.txt"), "a");
 }
 
 TEST(RunDirectory, RefusesFilesNotInTheManifest) {
   testing::ScratchDir root("rundir_extra");
   const std::string dir = root / "out";
   WriteRun(dir, {{"summary.json", "old"}});
-  Write(dir + "/notes.txt", "the user's");
+  WriteText(dir + "/notes.txt", "the user's");
   EXPECT_THROW(RunDirectory r(dir, {}), IoError);
   try {
     RunDirectory::Check(dir, false);
@@ -137,21 +134,21 @@ TEST(RunDirectory, ForceKeepsForeignFilesAndNeverDeletesThem) {
   const std::string dir = root / "out";
   WriteRun(dir,
            {{"summary.json", "old"}, {"frames/frame_000000.vtp", "0"}, {"frames/frame_000001.vtp", "1"}});
-  Write(dir + "/notes.txt", "notes");
-  Write(dir + "/frames/frame_000099.vtp", "the user's frame");
-  Write(dir + "/mine/data.csv", "data");
-  Write(dir + "/report.json", "the user's report");
+  WriteText(dir + "/notes.txt", "notes");
+  WriteText(dir + "/frames/frame_000099.vtp", "the user's frame");
+  WriteText(dir + "/mine/data.csv", "data");
+  WriteText(dir + "/report.json", "the user's report");
   RunDirectory run(dir, {true, "", ""});
-  Write(run.staging() + "/summary.json", "new");
-  Write(run.staging() + "/report.json", "respira's report");  // same name as a user's file
-  Write(run.staging() + "/frames/frame_000000.vtp", "0 new");
+  WriteText(run.staging() + "/summary.json", "new");
+  WriteText(run.staging() + "/report.json", "respira's report");  // same name as a user's file
+  WriteText(run.staging() + "/frames/frame_000000.vtp", "0 new");
   run.Commit();
-  EXPECT_EQ(Read(dir + "/summary.json"), "new");
-  EXPECT_EQ(Read(dir + "/notes.txt"), "notes");
-  EXPECT_EQ(Read(dir + "/frames/frame_000099.vtp"), "the user's frame");
-  EXPECT_EQ(Read(dir + "/mine/data.csv"), "data");
-  EXPECT_EQ(Read(dir + "/report.json"), "respira's report");
-  EXPECT_EQ(Read(dir + "/report.json.kept"), "the user's report");
+  EXPECT_EQ(ReadText(dir + "/summary.json"), "new");
+  EXPECT_EQ(ReadText(dir + "/notes.txt"), "notes");
+  EXPECT_EQ(ReadText(dir + "/frames/frame_000099.vtp"), "the user's frame");
+  EXPECT_EQ(ReadText(dir + "/mine/data.csv"), "data");
+  EXPECT_EQ(ReadText(dir + "/report.json"), "respira's report");
+  EXPECT_EQ(ReadText(dir + "/report.json.kept"), "the user's report");
   EXPECT_FALSE(fs::exists(dir + "/frames/frame_000001.vtp")) << "the earlier run's file";
   EXPECT_EQ(run.kept(),
             (std::vector<std::string>{"frames/frame_000099.vtp", "mine", "notes.txt", "report.json.kept"}));
@@ -166,14 +163,14 @@ TEST(RunDirectory, CleansStaleStagingOnlyIfItIsRespiras) {
   const std::string dir = root / "out";
   // A crashed run: marker with a pid that no longer exists (pid_max is at most 2^22).
   const std::string crashed = root / ".out.respira-staging-99999999";
-  Write(crashed + "/.respira_staging", "99999999\n");
-  Write(crashed + "/monitors.csv.partial", "half");
+  WriteText(crashed + "/.respira_staging", "99999999\n");
+  WriteText(crashed + "/monitors.csv.partial", "half");
   // Same name pattern but no marker: not ours, kept.
   const std::string other = root / ".out.respira-staging-12";
-  Write(other + "/keep.txt", "keep");
+  WriteText(other + "/keep.txt", "keep");
   // A live process's staging directory (ours: getppid() is alive), kept.
   const std::string live = root / (".out.respira-staging-" + std::to_string(::getppid()));
-  Write(live + "/.respira_staging", std::to_string(::getppid()) + "\n");
+  WriteText(live + "/.respira_staging", std::to_string(::getppid()) + "\n");
   WriteRun(dir, {{"summary.json", "s"}});
   EXPECT_FALSE(fs::exists(crashed));
   EXPECT_TRUE(fs::exists(other + "/keep.txt"));
@@ -183,7 +180,7 @@ TEST(RunDirectory, CleansStaleStagingOnlyIfItIsRespiras) {
 TEST(RunDirectory, MalformedManifestIsAClearError) {
   testing::ScratchDir root("rundir_badmanifest");
   const std::string dir = root / "out";
-  Write(dir + "/.respira_manifest.json",
+  WriteText(dir + "/.respira_manifest.json",
         R"({"format": "respira-run-manifest", "files": ["../../etc/passwd"]})");
   try {
     RunDirectory::Check(dir, false);
@@ -193,7 +190,7 @@ TEST(RunDirectory, MalformedManifestIsAClearError) {
               std::string::npos)
         << e.what();
   }
-  Write(dir + "/.respira_manifest.json", "{ not json");
+  WriteText(dir + "/.respira_manifest.json", "{ not json");
   EXPECT_THROW(RunDirectory::Check(dir, false), IoError);
   EXPECT_TRUE(RunDirectory::Check(dir, true).empty())
       << "forced: only the manifest itself, which is respira's";
@@ -201,7 +198,7 @@ TEST(RunDirectory, MalformedManifestIsAClearError) {
 
 TEST(RunDirectory, PathThatIsAFileIsRefused) {
   testing::ScratchDir root("rundir_file");
-  Write(root / "f", "x");
+  WriteText(root / "f", "x");
   EXPECT_THROW(RunDirectory r(root / "f", {}), IoError);
   EXPECT_THROW(RunDirectory r(root / "f", {true, "", ""}), IoError);
 }

@@ -132,9 +132,11 @@ class Calibration {
   // `derivatives`. Returns false if the simulation is unstable.
   bool Residuals(const std::vector<double>& p, Derivatives derivatives, Eigen::VectorXd* residuals,
                  Eigen::MatrixXd* jacobian);
-  // The scene JSON with the parameters set to p (mesh paths made absolute,
-  // "output" dropped), ready for `respira simulate`.
-  std::string FittedSceneJson(const std::vector<double>& p) const;
+  // The scene JSON with the parameters set to p ("output" dropped), ready for
+  // `respira simulate`. Mesh paths are made relative to `scene_dir`, the
+  // directory the JSON will be written to (so a run directory moved as a whole
+  // keeps working), or absolute when scene_dir is empty.
+  std::string FittedSceneJson(const std::vector<double>& p, const std::string& scene_dir = "") const;
   // Simulates the scene at p for the configured duration with the fit's
   // time step and writes monitors.csv, frames and summary.json to dir.
   // Returns whether the run completed.

@@ -25,7 +25,6 @@
 namespace respira::report {
 
 struct ReportOptions {
-  bool quiet = false;  // the library never prints; kept for the command's convenience
   std::string title;   // the report's title; empty: fit.json's "title", else "respira fit report: <id>"
   bool IsValid(std::string* error) const;
 };

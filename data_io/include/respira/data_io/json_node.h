@@ -15,7 +15,7 @@
 
 #include "respira/data_io/error.h"
 
-namespace respira::data_io::scene_internal {
+namespace respira::data_io::strict_json {
 
 using Json = nlohmann::json;
 
@@ -188,4 +188,19 @@ class Node {
   const std::string* file_;
 };
 
-}  // namespace respira::data_io::scene_internal
+// The header every respira file format opens with: "format" must be `format`,
+// "version" must be `version` (a file of another version is refused rather
+// than half-read), and an optional "description" must be a string. The
+// caller lists the keys it allows (Keys) before calling this.
+inline void CheckFormatHeader(const Node& root, const std::string& format, int version) {
+  const Node f = root.Required("format");
+  if (f.String() != format) f.Fail("expected \"" + format + "\", got \"" + f.String() + "\"");
+  const Node v = root.Required("version");
+  const long long got = v.Integer(0, 1 << 30);
+  if (got != version)
+    v.Fail("unsupported version " + std::to_string(got) + " (this respira reads version " + std::to_string(version) +
+           ")");
+  if (auto d = root.Optional("description")) d->String();
+}
+
+}  // namespace respira::data_io::strict_json
