@@ -461,6 +461,7 @@ void Calibration::Impl::PlanData() {
         it.coefficients.push_back(c);
       }
       it.sigma = d.sigma;
+      it.row_sigma.assign(d.sigma_per_row.data(), d.sigma_per_row.data() + d.sigma_per_row.size());
       it.relative = d.relative;
       for (Eigen::Index i = 0; i < d.time_s.size(); ++i) {
         it.sim_time_s.push_back(

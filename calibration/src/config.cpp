@@ -164,7 +164,17 @@ DataItem ReadData(const Node& n, size_t index, const std::string& base_dir) {
     return curve.values.col(c);
   };
   if (d.kind == DataKind::kMonitor) {
-    d.sigma = n.Required("sigma").Positive();
+    const Node sigma = n.Required("sigma");
+    if (sigma.is_string()) {
+      // A column of the file: one sigma per row (error bars that vary).
+      d.sigma_per_row = column(sigma.String(), sigma);
+      for (int i = 0; i < curve.rows(); ++i)
+        if (!(d.sigma_per_row(i) > 0) || !std::isfinite(d.sigma_per_row(i)))
+          sigma.Fail(d.file + ": row " + std::to_string(i + 1) + ": sigma must be positive and finite");
+      d.sigma = d.sigma_per_row.maxCoeff();
+    } else {
+      d.sigma = sigma.Positive();
+    }
     if (auto r = n.Optional("relative")) d.relative = r->Bool();
     const Node cols = n.Required("columns");
     cols.ExpectObject();

@@ -45,6 +45,7 @@ struct ResidualPlan {
   std::vector<double> coefficients;
   std::vector<double> sim_time_s, measured;
   double sigma = 1.0;
+  std::vector<double> row_sigma;  // monitor: per-row sigma, if given (else sigma)
   bool relative = false;  // changes from the first sample (DataItem::relative)
   // loop: r_i = distance of (x_i / sx, y_i / sy) to the simulated closed
   // polyline (q_x / sx, q_y / sy) over the steps loop_steps
@@ -256,7 +257,7 @@ void ItemResiduals(const ResidualPlan& it, const Recording<T>& rec, double dt, c
     }
     for (size_t i = 0; i < it.measured.size(); ++i) {
       y[i] += shift;
-      r->push_back((y[i] - T(it.measured[i])) / T(it.sigma));
+      r->push_back((y[i] - T(it.measured[i])) / T(it.row_sigma.empty() ? it.sigma : it.row_sigma[i]));
       if (simulated) simulated->push_back(sim::ValueOf(y[i]));
     }
     return;

@@ -7,6 +7,7 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
   for (int i = 0; i < m.num_elements(); ++i) f.push_back({FieldKind::kMass, i, 0});
   for (int i = 0; i < m.num_elements(); ++i) f.push_back({FieldKind::kDamping, i, 0});
   for (size_t i = 0; i < m.regions.size(); ++i) f.push_back({FieldKind::kShapeMemoryK, int(i), 0});
+  for (size_t i = 0; i < m.regions.size(); ++i) f.push_back({FieldKind::kStiffeningStrain, int(i), 0});
   for (size_t i = 0; i < m.muscles.size(); ++i) f.push_back({FieldKind::kContractionK, int(i), 0});
   for (size_t i = 0; i < m.links.size(); ++i) f.push_back({FieldKind::kLinkK, int(i), 0});
   for (size_t i = 0; i < m.actuators.size(); ++i) f.push_back({FieldKind::kActuatorK, int(i), 0});
@@ -27,6 +28,8 @@ std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
       return "damping_N_s_per_m of element " + i;
     case FieldKind::kShapeMemoryK:
       return "k_elasticity_N_per_m of region '" + m.regions[f.index].name + "'";
+    case FieldKind::kStiffeningStrain:
+      return "stiffening_strain of region '" + m.regions[f.index].name + "'";
     case FieldKind::kContractionK:
       return "contraction k_N_per_m of muscle '" + m.muscles[f.index].region + "'";
     case FieldKind::kLinkK:
@@ -83,6 +86,7 @@ std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::
       v.push_back(double(r.elements.size()));
       for (size_t k = 0; k < r.memory.alpha_m.size(); ++k)
         v.insert(v.end(), {r.memory.alpha_m[k], r.memory.beta_m[k], r.memory.gamma_m[k]});
+      v.insert(v.end(), r.memory.ring_radius_m.begin(), r.memory.ring_radius_m.end());
     }
     for (const auto& c : m.compartments) v.insert(v.end(), {c.target_volume_m3, c.tolerance_m3});
     for (const auto& l : m.layers) v.insert(v.end(), l.binding.offset_m.begin(), l.binding.offset_m.end());

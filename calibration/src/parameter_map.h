@@ -19,6 +19,7 @@ enum class FieldKind {
   kMass,          // mass_kg[index]
   kDamping,       // damping_N_s_per_m[index]
   kShapeMemoryK,  // regions[index].memory.k_elasticity_N_per_m
+  kStiffeningStrain,  // regions[index].memory.stiffening_strain
   kContractionK,  // muscles[index].k_N_per_m
   kLinkK,         // links[index].k_N_per_m
   kActuatorK,     // actuators[index].k_N_per_m
@@ -42,6 +43,8 @@ T& Field(sim::Model<T>& m, const FieldRef& f) {
       return m.damping_N_s_per_m[f.index];
     case FieldKind::kShapeMemoryK:
       return m.regions[f.index].memory.k_elasticity_N_per_m;
+    case FieldKind::kStiffeningStrain:
+      return m.regions[f.index].memory.stiffening_strain;
     case FieldKind::kContractionK:
       return m.muscles[f.index].k_N_per_m;
     case FieldKind::kLinkK:

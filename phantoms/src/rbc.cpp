@@ -23,6 +23,11 @@ bool RbcOptions::IsValid(std::string* error) const {
         Require(positive(diameter_m), "diameter_m", "must be positive and finite");
         Require(positive(mass_kg), "mass_kg", "must be positive and finite");
         Require(positive(k_elasticity_N_per_m), "k_elasticity_N_per_m", "must be positive and finite");
+        Require(stiffening_strain >= 0 && std::isfinite(stiffening_strain), "stiffening_strain",
+                "must be >= 0 (0: linear shape memory) and finite");
+        // A bead wider than the cell would hold it all: no stretching.
+        Require(positive(bead_diameter_m) && bead_diameter_m < diameter_m, "bead_diameter_m",
+                "must be positive and less than the cell's diameter");
         Require(damping_N_s_per_m >= 0 && std::isfinite(damping_N_s_per_m), "damping_N_s_per_m",
                 "must be >= 0 and finite");
         Require(positive(hold_s), "hold_s", "must be positive and finite");
@@ -47,7 +52,7 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
   scene.Progress(0.3, "building the scene");
 
   const double R = 0.5 * a.diameter_m;
-  const double patch_radius_m = 1e-6;
+  const double patch_radius_m = 0.5 * a.bead_diameter_m;
   const double max_N = max_pN * 1e-12;
   // The staircase as load events (factor of max_N): level k is reached at
   // the end of its ramp and held for hold_s.
@@ -74,8 +79,9 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
              {"events", events}};
   };
   Json s = SceneHeader("", duration_s, Eigen::Vector3d::Zero(), false);
-  s["regions"] = Json::array(
-      {ElasticRegion("cell", mesh, a.mass_kg, a.k_elasticity_N_per_m, a.damping_N_s_per_m, true)});
+  Json cell = ElasticRegion("cell", mesh, a.mass_kg, a.k_elasticity_N_per_m, a.damping_N_s_per_m, true);
+  if (a.stiffening_strain > 0) cell["stiffening_strain"] = a.stiffening_strain;
+  s["regions"] = Json::array({cell});
   s["compartments"] = Json::array({Compartment("cell", {"cell"})});
   s["loads"] = Json::array({tweezer("tweezer_plus", 1.0), tweezer("tweezer_minus", -1.0)});
   s["monitors"] = O{{"track", Json::array({TrackNearest("x_plus", "cell", Eigen::Vector3d(R, 0, 0)),
@@ -88,7 +94,9 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
   description << "respira phantom rbc: Evans-Fung biconcave red blood cell, " << a.diameter_m << " m across, "
               << a.nodes
               << " nodes, volume kept, stretched along x by equal and opposite optical-tweezers forces on "
-                 "patches 2e-6 m across (force staircase in protocol.json). SI units: lengths in metres "
+                 "patches "
+              << a.bead_diameter_m
+              << " m across, the beads' (force staircase in protocol.json). SI units: lengths in metres "
                  "(1 um = 1e-6 m), forces in newtons (200 pN = 2e-10 N), time step "
               << time_step_s << " s. The mass (" << a.mass_kg
               << " kg) is scaled up from a real cell's ~1e-13 kg for numerical convenience: the equilibrium "
@@ -105,6 +113,7 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
        "Force staircase of the scene: read the equilibrium diameters at the end of each plateau "
        "(forces in N and pN, times in s, lengths in m)."},
       {"diameter_m", a.diameter_m},
+      {"bead_diameter_m", a.bead_diameter_m},
       {"contact_patch_radius_m", patch_radius_m},
       {"axial_diameter", O{{"plus", "x_plus.x_m"}, {"minus", "x_minus.x_m"}}},
       {"transverse_diameter", O{{"plus", "y_plus.y_m"}, {"minus", "y_minus.y_m"}}},

@@ -75,6 +75,8 @@ int ModelBuilder::AddRegion(const std::string& name, const Eigen::MatrixX3d& V, 
     throw ModelError(Where(name) + "mass_kg must be positive and finite");
   if (!(params.k_elasticity_N_per_m >= 0) || !std::isfinite(params.k_elasticity_N_per_m))
     throw ModelError(Where(name) + "k_elasticity_N_per_m must be >= 0 and finite");
+  if (!(params.stiffening_strain >= 0) || !std::isfinite(params.stiffening_strain))
+    throw ModelError(Where(name) + "stiffening_strain must be >= 0 (0: linear) and finite");
   if (!(params.damping_N_s_per_m >= 0) || !std::isfinite(params.damping_N_s_per_m))
     throw ModelError(Where(name) + "damping_N_s_per_m must be >= 0 and finite");
   if (params.kind == RegionKind::kLayer)
@@ -265,6 +267,7 @@ ShapeMemory<double> BuildShapeMemory(const std::string& region_name, const std::
     sm.alpha_m.push_back(abg.alpha_m);
     sm.beta_m.push_back(abg.beta_m);
     sm.gamma_m.push_back(abg.gamma_m);
+    sm.ring_radius_m.push_back(std::sqrt(scale));
   }
   // Reaction gather: ring slot s (holding a force on ring[s]) goes to the
   // local node of ring[s]; slots are listed in increasing order.
@@ -326,7 +329,10 @@ Model<double> ModelBuilder::Build() const {
       m.damping_N_s_per_m[e] = std::max(m.damping_N_s_per_m[e], pr.params.damping_N_s_per_m);
     }
     if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)  // layers have no memory
+    {
       r.memory = BuildShapeMemory(r.name, r.elements, r.triangles, m.x, pr.params.k_elasticity_N_per_m);
+      r.memory.stiffening_strain = pr.params.stiffening_strain;
+    }
     if (r.kind == RegionKind::kRigid) {
       RigidBody<double> body;
       body.name = r.name;

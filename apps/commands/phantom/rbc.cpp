@@ -33,6 +33,14 @@ void AddRbcPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--k-elasticity-N-per-m", a->o.k_elasticity_N_per_m,
                   "Shape-memory stiffness per node (N/m)")
       ->capture_default_str();
+  cmd->add_option("--stiffening-strain", a->o.stiffening_strain,
+                  "Strain stiffening of the shape memory, e0 of k(e) = k (1 + (e/e0)^2); 0: linear")
+      ->capture_default_str();
+  // Micrometres on the command line, as bead sizes are quoted; metres inside.
+  auto* bead = cmd->add_option_function<double>(
+      "--bead-diameter-um", [a](double um) { a->o.bead_diameter_m = um * 1e-6; },
+      "Diameter of the tweezers' beads, the contact patch at each end (um)");
+  bead->default_str("4");
   cmd->add_option("--damping-N-s-per-m", a->o.damping_N_s_per_m,
                   "Viscous medium per node (N s/m), tuned for settling at 642 nodes")
       ->capture_default_str();

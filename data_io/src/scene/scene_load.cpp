@@ -207,8 +207,8 @@ class SceneParser {
     if (count == 0) n.Fail("expected at least one region");
     for (size_t i = 0; i < count; ++i) {
       const Node r = n.At(i);
-      r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "damping_N_s_per_m", "closed",
-              "share_tolerance_m", "rigid", "contraction", "layer"});
+      r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "stiffening_strain", "damping_N_s_per_m",
+              "closed", "share_tolerance_m", "rigid", "contraction", "layer"});
       RegionEntry entry;
       entry.pointer = r.pointer();
       entry.name = ParseName(r.Required("name"));
@@ -241,6 +241,11 @@ class SceneParser {
         p.k_elasticity_N_per_m = r.Required("k_elasticity_N_per_m").NonNegative();
       else if (auto k = r.Optional("k_elasticity_N_per_m"))
         k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") + kind_name);
+      if (auto e = r.Optional("stiffening_strain")) {
+        if (p.kind != sim::RegionKind::kElastic && p.kind != sim::RegionKind::kMuscular)
+          e->Fail(std::string("stiffening_strain applies to elastic and muscular regions, not ") + kind_name);
+        p.stiffening_strain = e->Positive();
+      }
       if (p.kind == sim::RegionKind::kLayer) {
         for (const char* key : {"damping_N_s_per_m", "share_tolerance_m"})
           if (r.Has(key))

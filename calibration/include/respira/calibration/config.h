@@ -88,6 +88,9 @@ struct DataItem {
   // monitor
   std::vector<std::pair<std::string, double>> columns;  // monitors.csv column -> coefficient
   double sigma = 0.0;                                   // in the unit of the columns
+  // Per-row sigma ("sigma": "<file column>", e.g. published error bars), in
+  // the unit of the columns; empty: `sigma` for every row.
+  Eigen::VectorXd sigma_per_row;
   // Fit the curve's shape, not its level: the simulated curve is shifted by
   // the mean of measured - simulated (a free offset, profiled out). For
   // curves whose zero is arbitrary, as a spirometer's volume, or a lung

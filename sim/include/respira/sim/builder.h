@@ -35,6 +35,7 @@ struct RegionParameters {
   RegionKind kind = RegionKind::kElastic;
   double mass_kg = 1.0;                 // total region mass, > 0
   double k_elasticity_N_per_m = 0.0;    // shape-memory LAF stiffness (elastic, muscular)
+  double stiffening_strain = 0.0;       // e0 of its strain stiffening (shape_memory_stiffening.h); 0: linear
   double damping_N_s_per_m = 0.0;       // viscous medium, per element: F = -c v
   bool require_closed = false;          // reject open or non-manifold surfaces
   double share_tolerance_m = 1e-9;      // vertex merge distance with existing elements

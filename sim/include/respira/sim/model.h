@@ -33,6 +33,11 @@ struct ShapeMemory {
   std::vector<Index> ring;
   std::vector<uint8_t> ring_closed;
   std::vector<T> alpha_m, beta_m, gamma_m;
+  // Strain stiffening (shape_memory_stiffening.h): e0 of k(e) = k (1 +
+  // (e/e0)^2), 0 for the linear law; ring_radius_m: per node, the rest ring
+  // radius l_i that makes the strain e = |P - T| / l_i.
+  T stiffening_strain = T(0);
+  std::vector<double> ring_radius_m;
   // Gather structure for the reaction forces: for region node l, the slots
   // in_slot[in_offset[l] .. in_offset[l+1]) of the per-ring-entry buffer that
   // hold forces on it, in a fixed order (so sums do not depend on threads).

@@ -37,6 +37,8 @@ Model<U> CastModel(const Model<double>& m) {
     q.memory.alpha_m = internal::CastVector<U>(r.memory.alpha_m);
     q.memory.beta_m = internal::CastVector<U>(r.memory.beta_m);
     q.memory.gamma_m = internal::CastVector<U>(r.memory.gamma_m);
+    q.memory.stiffening_strain = U(r.memory.stiffening_strain);
+    q.memory.ring_radius_m = r.memory.ring_radius_m;
     q.memory.in_offset = r.memory.in_offset;
     q.memory.in_slot = r.memory.in_slot;
     out.regions.push_back(std::move(q));

@@ -12,6 +12,7 @@
 #include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
+#include "respira/sim/shape_memory_stiffening.h"
 #include "respira/sim/step/workspace.h"
 #include "respira/sim/volume.h"
 
@@ -49,7 +50,20 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
         Vec3<T>(x.col(region.elements[l])), k, reaction);
     self->col(l) = -k * r;
   };
-  if constexpr (std::is_same_v<T, double>) {
+  if (ValueOf(sm.stiffening_strain) > 0) {
+    // Strain-stiffened memory: one node at a time (the packed path is linear).
+    internal::ParallelFor(nodes, par, [&](int l) {
+      const int begin = sm.ring_offset[l];
+      const int n = sm.ring_offset[l + 1] - begin;
+      const RingView<T> Q{x, sm.ring.data() + begin, n};
+      auto reaction = ring_force->middleCols(begin, n);
+      T k_of_e;
+      const Vec3<T> r = StiffenedShapeMemoryResidualAndReaction(
+          Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l], Vec3<T>(x.col(region.elements[l])),
+          k, sm.stiffening_strain, sm.ring_radius_m[l], reaction, &k_of_e);
+      self->col(l) = -k_of_e * r;
+    });
+  } else if constexpr (std::is_same_v<T, double>) {
     // Groups of kPackLanes nodes with the same ring size and kind go through
     // the kernel together (internal::Pack). The formula is the scalar path's,
     // but the compiler may contract multiply-adds differently in the two, so
