@@ -72,6 +72,48 @@ TEST_F(PhantomsTest, InMemoryScenesAreTheWrittenOnes) {
   ExpectSameModel(MakeTrunkPhantom(trunk).scene, dir_ + "/trunk");
 }
 
+TEST_F(PhantomsTest, RbcTweezersPullBalancedBeadSizedPatchesThroughTheTablesStaircase) {
+  // Mills et al. 2004: 4 um beads at opposite ends; the 13 force levels of
+  // tests/data/rbc/mills2004_korali.txt (pN).
+  RbcOptions rbc;
+  rbc.nodes = 642;
+  rbc.force_pN = {0, 15.987, 19.338, 30.754, 38.365, 47.245, 67.964, 87.837, 108.949, 130.513, 150.809, 172.374,
+                  192.688};
+  const data_io::Scene scene = MakeRbcPhantom(rbc).Load();
+  const sim::Model<double>& m = scene.model;
+  ASSERT_EQ(m.local_forces.size(), 2u);
+  const double R = 0.5 * rbc.diameter_m;
+  size_t patch_nodes[2] = {0, 0};
+  for (int side = 0; side < 2; ++side) {
+    const sim::LocalForce& f = m.local_forces[side];
+    const Eigen::Vector3d rim((side == 0 ? 1 : -1) * R, 0, 0);
+    patch_nodes[side] = f.elements.size();
+    // Every node within the bead's radius of the rim point, and only those.
+    size_t within = 0;
+    for (Eigen::Index e = 0; e < m.x.cols(); ++e) within += (m.x.col(e) - rim).norm() <= 2e-6 ? 1 : 0;
+    EXPECT_EQ(f.elements.size(), within);
+    for (sim::Index e : f.elements) EXPECT_LE((m.x.col(e) - rim).norm(), 2e-6 + 1e-15);
+    // The staircase: 0 then each level held (factor of the largest force).
+    std::vector<double> levels;
+    for (const sim::TimeEvent& ev : f.factor.events())
+      if (levels.empty() || ev.value != levels.back()) levels.push_back(ev.value);
+    ASSERT_EQ(levels.size(), rbc.force_pN.size());
+    for (size_t k = 0; k < levels.size(); ++k)
+      EXPECT_NEAR(levels[k] * f.force_N.x() * f.elements.size(), (side == 0 ? 1 : -1) * rbc.force_pN[k] * 1e-12,
+                  1e-24)
+          << "level " << k;
+  }
+  // Balanced: as many nodes on each patch, equal and opposite totals.
+  EXPECT_EQ(patch_nodes[0], patch_nodes[1]);
+  EXPECT_GE(patch_nodes[0], 10u) << "a 4 um patch on a 642-node cell";
+  const Eigen::Vector3d total = m.local_forces[0].force_N * double(patch_nodes[0]) +
+                                m.local_forces[1].force_N * double(patch_nodes[1]);
+  EXPECT_LT(total.norm(), 1e-25);
+  // A 2 um bead holds fewer nodes.
+  rbc.bead_diameter_m = 2e-6;
+  EXPECT_LT(MakeRbcPhantom(rbc).Load().model.local_forces[0].elements.size(), patch_nodes[0]);
+}
+
 TEST_F(PhantomsTest, BadOptionsNameTheOption) {
   std::string error;
   TrunkOptions trunk;
@@ -98,6 +140,10 @@ TEST_F(PhantomsTest, BadOptionsNameTheOption) {
   rbc.force_pN.clear();
   EXPECT_FALSE(rbc.IsValid(&error));
   EXPECT_EQ(error, "force_pN: give at least one force level");
+  rbc = RbcOptions();
+  rbc.bead_diameter_m = 8e-6;
+  EXPECT_FALSE(rbc.IsValid(&error));
+  EXPECT_EQ(error, "bead_diameter_m: must be positive and less than the cell's diameter");
   ComplexObjectOptions complex;
   complex.bone_length_m = 0.07;
   EXPECT_FALSE(complex.IsValid(&error));
