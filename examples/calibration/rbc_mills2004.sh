@@ -4,7 +4,7 @@
 # diameters (rbc_mills2004_axial.csv, rbc_mills2004_transverse.csv) from the Mills et al.
 # 2004 table in tests/data/rbc/mills2004_korali.txt. The committed files are
 # its output; tests/calibration/rbc_mills2004_test.cpp runs it again and
-# compares. (--force: a checkout has no run manifest, which stays out of git.)
+# compares.
 #
 # Usage: rbc_mills2004.sh RESPIRA_PROGRAM [OUT_DIR]   (OUT_DIR: beside this script)
 set -eu
@@ -17,7 +17,10 @@ table=$here/../../tests/data/rbc/mills2004_korali.txt
 HOLD=0.3
 RAMP=0.01
 forces=$(awk 'NF { printf "%s%s", (n++ ? "," : ""), $1 + 0 }' "$table")
-"$respira" phantom rbc --quiet --force --out "$out/rbc_mills2004" --nodes 162 --force-pN "$forces" --bead-diameter-um 4 \
+# A checkout has the phantom's files but not its run manifest (kept out of
+# git), so respira would take them for someone else's: remove them first.
+rm -f "$out/rbc_mills2004/scene.json" "$out/rbc_mills2004/cell.ply" "$out/rbc_mills2004/protocol.json"
+"$respira" phantom rbc --quiet --out "$out/rbc_mills2004" --nodes 162 --force-pN "$forces" --bead-diameter-um 4 \
   --hold-s $HOLD --ramp-s $RAMP --diameter-m 7.74e-6 --mass-kg 1e-7 --damping-N-s-per-m 3e-8 \
   --k-elasticity-N-per-m 3e-4 --stiffening-strain 0.3
 
