@@ -215,6 +215,23 @@ TEST_F(SceneTest, WrongTypeNamesThePointer) {
   EXPECT_EQ(Error(scene_), "scene.json: /regions/0/k_elasticity_N_per_m: expected a number, got string");
 }
 
+TEST_F(SceneTest, StiffeningStrainReachesTheShapeMemoryOfElasticRegionsOnly) {
+  EXPECT_EQ(Parse(scene_).model.regions[0].memory.stiffening_strain, 0.0) << "absent: the linear law";
+  Json j = scene_;
+  j["regions"][0]["stiffening_strain"] = 0.2;
+  const Scene s = Parse(j);
+  EXPECT_EQ(s.model.regions[0].memory.stiffening_strain, 0.2);
+  EXPECT_EQ(s.model.regions[1].memory.stiffening_strain, 0.0);
+  ASSERT_EQ(s.model.regions[0].memory.ring_radius_m.size(), s.model.regions[0].elements.size());
+  j["regions"][0]["stiffening_strain"] = 0;
+  EXPECT_EQ(Error(j).rfind("scene.json: /regions/0/stiffening_strain: ", 0), 0u) << Error(j);
+  j["regions"][0]["stiffening_strain"] = 0.2;
+  j["regions"][0]["kind"] = "rigid";
+  j["regions"][0].erase("k_elasticity_N_per_m");
+  EXPECT_EQ(Error(j), "scene.json: /regions/0/stiffening_strain: stiffening_strain applies to elastic and muscular "
+                      "regions, not rigid");
+}
+
 TEST_F(SceneTest, UnknownKeysAreRejectedAnywhere) {
   Json top = scene_;
   top["gravity"] = 1;
