@@ -17,6 +17,8 @@
 #include <vector>
 
 #include "apps/cli_test_util.h"
+#include "respira/calibration/calibration.h"
+#include "respira/data_io/error.h"
 
 namespace {
 
@@ -72,6 +74,40 @@ TEST(RbcMills2004, ExampleFilesAreWhatItsScriptWrites) {
   for (size_t k = 0; k < table.size(); ++k)
     EXPECT_DOUBLE_EQ(protocol["levels"][k]["force_pN"].get<double>(), table[k].force_pN) << k;
   EXPECT_DOUBLE_EQ(protocol.at("bead_diameter_m").get<double>(), 4e-6);
+}
+
+TEST(RbcMills2004, SigmaColumnGivesEachRowItsErrorBarAndRejectsNonPositiveOnes) {
+  // The example's configuration with its data copied beside it, one sigma
+  // per row from the file's sigma_m column.
+  const std::string dir = TempDir("rbc_sigma");
+  Json c = Json::parse(Slurp(kExamples / "rbc_mills2004.json"));
+  c["scene"] = (kExamples / "rbc_mills2004" / "scene.json").string();
+  const std::string axial = Slurp(kExamples / "rbc_mills2004_axial.csv");
+  std::ofstream(dir + "/rbc_mills2004_axial.csv") << axial;
+  std::ofstream(dir + "/rbc_mills2004_transverse.csv") << Slurp(kExamples / "rbc_mills2004_transverse.csv");
+  std::ofstream(dir + "/fit.json") << c.dump(1);
+  const respira::calibration::CalibrationConfig config =
+      respira::calibration::LoadCalibrationConfig(dir + "/fit.json");
+  ASSERT_EQ(config.data[0].sigma_per_row.size(), 13);
+  const std::vector<Level> table = Table();
+  for (int k = 0; k < 13; ++k)
+    EXPECT_NEAR(config.data[0].sigma_per_row(k), 0.5 * (table[k].hi_m[0] - table[k].lo_m[0]), 1e-12) << k;
+  // A zero sigma in data row 4 (text line 5) is an error naming the item.
+  std::string bad = axial;
+  size_t line = 0;
+  for (int i = 0; i < 4; ++i) line = bad.find('\n', line) + 1;
+  const size_t comma = bad.rfind(',', bad.find('\n', line));
+  bad.replace(comma + 1, bad.find('\n', line) - comma - 1, "0");
+  std::ofstream(dir + "/rbc_mills2004_axial.csv") << bad;
+  try {
+    respira::calibration::LoadCalibrationConfig(dir + "/fit.json");
+    ADD_FAILURE() << "a zero sigma was accepted";
+  } catch (const respira::data_io::IoError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("fit.json: /data/0/sigma: "), std::string::npos) << what;
+    EXPECT_NE(what.find("rbc_mills2004_axial.csv: row 4: sigma must be positive and finite"), std::string::npos)
+        << what;
+  }
 }
 
 // The bar is an RMS diameter error <= 0.6 um over the table with
