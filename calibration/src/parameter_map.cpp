@@ -15,6 +15,11 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
     for (int k = 0; k < 9; ++k) f.push_back({FieldKind::kRigidInertia, int(i), k});
   }
   for (int k = 0; k < 3; ++k) f.push_back({FieldKind::kGravity, 0, k});
+  for (size_t i = 0; i < m.regions.size(); ++i) {
+    if (m.regions[i].membrane.empty()) continue;
+    for (FieldKind k : {FieldKind::kMembraneEt, FieldKind::kMembraneNu, FieldKind::kMembraneD})
+      f.push_back({k, int(i), 0});
+  }
   return f;
 }
 
@@ -39,6 +44,12 @@ std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
       return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
     case FieldKind::kGravity:
       return "gravity_m_per_s2";
+    case FieldKind::kMembraneEt:
+      return "membrane youngs_modulus_times_thickness_N_per_m of region '" + m.regions[f.index].name + "'";
+    case FieldKind::kMembraneNu:
+      return "membrane poisson_ratio of region '" + m.regions[f.index].name + "'";
+    case FieldKind::kMembraneD:
+      return "membrane bending_modulus_N_m of region '" + m.regions[f.index].name + "'";
   }
   return "?";
 }
@@ -83,6 +94,10 @@ std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::
       v.push_back(double(r.elements.size()));
       for (size_t k = 0; k < r.memory.alpha_m.size(); ++k)
         v.insert(v.end(), {r.memory.alpha_m[k], r.memory.beta_m[k], r.memory.gamma_m[k]});
+      // Membrane rest data (the moduli are fields).
+      v.insert(v.end(), r.membrane.rest_area_m2.begin(), r.membrane.rest_area_m2.end());
+      v.insert(v.end(), r.membrane.hinge_rest_angle_rad.begin(), r.membrane.hinge_rest_angle_rad.end());
+      v.insert(v.end(), r.membrane.hinge_weight.begin(), r.membrane.hinge_weight.end());
     }
     for (const auto& c : m.compartments) v.insert(v.end(), {c.target_volume_m3, c.tolerance_m3});
     for (const auto& l : m.layers) v.insert(v.end(), l.binding.offset_m.begin(), l.binding.offset_m.end());

@@ -25,6 +25,9 @@ enum class FieldKind {
   kRigidMass,     // rigid_bodies[index].mass_kg
   kRigidInertia,  // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
   kGravity,       // gravity_m_per_s2(sub)
+  kMembraneEt,    // regions[index].membrane.youngs_modulus_times_thickness_N_per_m
+  kMembraneNu,    // regions[index].membrane.poisson_ratio
+  kMembraneD,     // regions[index].membrane.bending_modulus_N_m
 };
 
 struct FieldRef {
@@ -54,6 +57,12 @@ T& Field(sim::Model<T>& m, const FieldRef& f) {
       return m.rigid_bodies[f.index].inertia_body_kg_m2(f.sub / 3, f.sub % 3);
     case FieldKind::kGravity:
       break;
+    case FieldKind::kMembraneEt:
+      return m.regions[f.index].membrane.youngs_modulus_times_thickness_N_per_m;
+    case FieldKind::kMembraneNu:
+      return m.regions[f.index].membrane.poisson_ratio;
+    case FieldKind::kMembraneD:
+      return m.regions[f.index].membrane.bending_modulus_N_m;
   }
   return m.gravity_m_per_s2(f.sub);
 }

@@ -327,6 +327,11 @@ Model<double> ModelBuilder::Build() const {
     }
     if (r.kind == RegionKind::kElastic || r.kind == RegionKind::kMuscular)  // layers have no memory
       r.memory = BuildShapeMemory(r.name, r.elements, r.triangles, m.x, pr.params.k_elasticity_N_per_m);
+    if (pr.params.membrane) {
+      if (r.kind != RegionKind::kElastic && r.kind != RegionKind::kMuscular)
+        throw ModelError(Where(r.name) + "a membrane applies to elastic and muscular regions only");
+      r.membrane = BuildMembrane(r.name, r.triangles, m.x, *pr.params.membrane);
+    }
     if (r.kind == RegionKind::kRigid) {
       RigidBody<double> body;
       body.name = r.name;

@@ -152,6 +152,29 @@ TEST(Calibration, SphereExactDerivativesMatchCentralDifferences) {
   ExpectExactMatchesCentral(&fit, {1200, 1.3, 0.12, -9.81}, 1e-4);
 }
 
+TEST(Calibration, MembraneModuliAreParametersWithExactDerivatives) {
+  // The sphere phantom with a membrane besides its shape memory: the three
+  // moduli by pointer, exact (Jet) derivatives against central differences.
+  const std::string dir = TestDir("sphere_membrane");
+  Json scene = Json::parse(std::ifstream(SphereScene()));
+  scene["regions"][0]["membrane"] = {{"youngs_modulus_times_thickness_N_per_m", 300.0},
+                                     {"poisson_ratio", 0.3},
+                                     {"bending_modulus_N_m", 5e-4}};
+  // Absolute mesh paths: the scene is written into another directory.
+  for (auto& r : scene["regions"])
+    if (r["mesh"].contains("file"))
+      r["mesh"]["file"] = (fs::path(SphereScene()).parent_path() / r["mesh"]["file"].get<std::string>()).string();
+  WriteText(dir + "/scene.json", scene.dump(1));
+  const std::vector<double> t = Times(0.0, 0.1, 21);
+  const Json data = ZeroData(dir, {"sphere.pressure_Pa", "top.z_m", "pushed.x_m"}, t, {1.0, 1e-4, 1e-4});
+  const std::vector<Param> params = {
+      {"Et", "/regions/name=sphere/membrane/youngs_modulus_times_thickness_N_per_m", "", 300, 50, 1000},
+      {"nu", "/regions/name=sphere/membrane/poisson_ratio", "", 0.3, 0.0, 0.49, "identity"},
+      {"D", "/regions/name=sphere/membrane/bending_modulus_N_m", "", 5e-4, 1e-5, 1e-2}};
+  Calibration fit(Config(dir, ConfigJson(dir + "/scene.json", 0.1, params, data)));
+  ExpectExactMatchesCentral(&fit, {320, 0.35, 6e-4}, 1e-4);
+}
+
 TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulation) {
   const std::string dir = TestDir("sphere_errors");
   const Json data = ZeroData(dir, {"sphere.pressure_Pa"}, Times(0, 0.1, 5), {1.0});

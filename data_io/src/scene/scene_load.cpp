@@ -202,12 +202,27 @@ class SceneParser {
     return mesh.InMetres();
   }
 
+  // "membrane": {"youngs_modulus_times_thickness_N_per_m": Et, "poisson_ratio": nu,
+  //              "bending_modulus_N_m": D} (sim/membrane.h); nu and D default to 0.
+  static sim::MembraneParameters ParseMembrane(const Node& n) {
+    n.Keys({"youngs_modulus_times_thickness_N_per_m", "poisson_ratio", "bending_modulus_N_m"});
+    sim::MembraneParameters p;
+    p.youngs_modulus_times_thickness_N_per_m = n.Required("youngs_modulus_times_thickness_N_per_m").NonNegative();
+    if (auto nu = n.Optional("poisson_ratio")) {
+      p.poisson_ratio = nu->Number();
+      if (!(p.poisson_ratio > -1.0 && p.poisson_ratio <= 0.5))
+        nu->Fail("expected a Poisson ratio in (-1, 0.5], got " + std::to_string(p.poisson_ratio));
+    }
+    if (auto d = n.Optional("bending_modulus_N_m")) p.bending_modulus_N_m = d->NonNegative();
+    return p;
+  }
+
   void ParseRegions(const Node& n) {
     const size_t count = n.ArraySize();
     if (count == 0) n.Fail("expected at least one region");
     for (size_t i = 0; i < count; ++i) {
       const Node r = n.At(i);
-      r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "damping_N_s_per_m", "closed",
+      r.Keys({"name", "kind", "mesh", "mass_kg", "k_elasticity_N_per_m", "membrane", "damping_N_s_per_m", "closed",
               "share_tolerance_m", "rigid", "contraction", "layer"});
       RegionEntry entry;
       entry.pointer = r.pointer();
@@ -237,10 +252,20 @@ class SceneParser {
       } else {
         p.mass_kg = r.Required("mass_kg").Positive();
       }
-      if (p.kind == sim::RegionKind::kElastic || p.kind == sim::RegionKind::kMuscular)
+      const bool deformable = p.kind == sim::RegionKind::kElastic || p.kind == sim::RegionKind::kMuscular;
+      if (auto mb = r.Optional("membrane")) {
+        if (!deformable)
+          mb->Fail(std::string("\"membrane\" applies to elastic and muscular regions, not ") + kind_name);
+        p.membrane = ParseMembrane(*mb);
+      }
+      // With a membrane the shape memory is optional (0: the membrane alone).
+      if (deformable && !p.membrane)
         p.k_elasticity_N_per_m = r.Required("k_elasticity_N_per_m").NonNegative();
-      else if (auto k = r.Optional("k_elasticity_N_per_m"))
-        k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") + kind_name);
+      else if (auto k = r.Optional("k_elasticity_N_per_m")) {
+        if (!deformable)
+          k->Fail(std::string("k_elasticity_N_per_m applies to elastic and muscular regions, not ") + kind_name);
+        p.k_elasticity_N_per_m = k->NonNegative();
+      }
       if (p.kind == sim::RegionKind::kLayer) {
         for (const char* key : {"damping_N_s_per_m", "share_tolerance_m"})
           if (r.Has(key))

@@ -435,3 +435,45 @@ TEST_F(SceneTest, LafLoadWithBadStiffnessNamesTheField) {
 
 }  // namespace
 }  // namespace respira::data_io
+
+namespace respira::data_io {
+namespace {
+
+// "membrane": the moduli reach the model as given, the shape memory becomes
+// optional, and bad moduli or a membrane on a rigid region name the field.
+TEST_F(SceneTest, MembraneModuliReachTheModel) {
+  Json j = scene_;
+  j["regions"][0].erase("k_elasticity_N_per_m");
+  j["regions"][0]["membrane"] = {{"youngs_modulus_times_thickness_N_per_m", 500.0},
+                                 {"poisson_ratio", 0.45},
+                                 {"bending_modulus_N_m", 2e-3}};
+  const Scene s = Parse(j);
+  const sim::Region<double>& ball = s.model.regions[0];
+  EXPECT_EQ(ball.memory.k_elasticity_N_per_m, 0.0);
+  EXPECT_EQ(ball.membrane.youngs_modulus_times_thickness_N_per_m, 500.0);
+  EXPECT_EQ(ball.membrane.poisson_ratio, 0.45);
+  EXPECT_EQ(ball.membrane.bending_modulus_N_m, 2e-3);
+  EXPECT_EQ(ball.membrane.rest_area_m2.size(), static_cast<size_t>(ball.triangles.rows()));
+  EXPECT_TRUE(s.model.regions[1].membrane.empty());
+
+  Json bad = j;
+  bad["regions"][0]["membrane"]["poisson_ratio"] = 0.7;
+  EXPECT_NE(Error(bad).find("/regions/0/membrane/poisson_ratio: expected a Poisson ratio in (-1, 0.5]"),
+            std::string::npos)
+      << Error(bad);
+  bad = j;
+  bad["regions"][0]["membrane"].erase("youngs_modulus_times_thickness_N_per_m");
+  EXPECT_NE(Error(bad).find("/regions/0/membrane: missing required key \"youngs_modulus_times_thickness_N_per_m\""),
+            std::string::npos)
+      << Error(bad);
+  bad = j;
+  bad["regions"][0]["membrane"]["bending_modulus_Nm"] = 1.0;
+  EXPECT_NE(Error(bad).find("/regions/0/membrane/bending_modulus_Nm: unknown key"), std::string::npos) << Error(bad);
+  bad = scene_;
+  bad["regions"][0].erase("k_elasticity_N_per_m");
+  EXPECT_NE(Error(bad).find("/regions/0: missing required key \"k_elasticity_N_per_m\""), std::string::npos)
+      << Error(bad);
+}
+
+}  // namespace
+}  // namespace respira::data_io

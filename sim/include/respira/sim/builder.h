@@ -31,10 +31,20 @@ class ModelError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Membrane moduli of an elastic or muscular region (membrane.h).
+struct MembraneParameters {
+  double youngs_modulus_times_thickness_N_per_m = 0.0;  // Et, N/m
+  double poisson_ratio = 0.0;                           // nu, (-1, 0.5]
+  double bending_modulus_N_m = 0.0;                     // D, N*m
+};
+
 struct RegionParameters {
   RegionKind kind = RegionKind::kElastic;
   double mass_kg = 1.0;                 // total region mass, > 0
   double k_elasticity_N_per_m = 0.0;    // shape-memory LAF stiffness (elastic, muscular)
+  // A membrane law besides (or instead of, with k = 0) the shape memory
+  // (elastic, muscular): none if unset.
+  std::optional<MembraneParameters> membrane;
   double damping_N_s_per_m = 0.0;       // viscous medium, per element: F = -c v
   bool require_closed = false;          // reject open or non-manifold surfaces
   double share_tolerance_m = 1e-9;      // vertex merge distance with existing elements
@@ -174,5 +184,12 @@ class ModelBuilder {
 ShapeMemory<double> BuildShapeMemory(const std::string& region_name,
                                      const std::vector<Index>& elements, const Triangles& F,
                                      const Matrix3X<double>& X, double k_elasticity_N_per_m);
+
+// The rest data (per triangle Dm^-1 and area, per interior edge the hinge,
+// its rest angle and weight) of a membrane on triangles F (global indices) at
+// positions X. Throws ModelError for bad moduli, degenerate triangles and
+// non-manifold or inconsistently oriented edges.
+Membrane<double> BuildMembrane(const std::string& region_name, const Triangles& F, const Matrix3X<double>& X,
+                               const MembraneParameters& params);
 
 }  // namespace respira::sim

@@ -13,6 +13,7 @@
 
 #include "respira/sim/contact.h"
 #include "respira/sim/layer.h"
+#include "respira/sim/membrane.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/rigid.h"
 #include "respira/sim/time_function.h"
@@ -48,6 +49,7 @@ struct Region {
   Triangles triangles;          // global element indices
   bool closed = false;          // every edge shared by exactly two triangles
   ShapeMemory<T> memory;        // used by kElastic and kMuscular
+  Membrane<T> membrane;         // kElastic and kMuscular; empty(): none (membrane.h)
 };
 
 // A volume held constant: one closed contour made of the triangles of one or

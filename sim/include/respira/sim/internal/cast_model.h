@@ -39,6 +39,14 @@ Model<U> CastModel(const Model<double>& m) {
     q.memory.gamma_m = internal::CastVector<U>(r.memory.gamma_m);
     q.memory.in_offset = r.memory.in_offset;
     q.memory.in_slot = r.memory.in_slot;
+    q.membrane.youngs_modulus_times_thickness_N_per_m = U(r.membrane.youngs_modulus_times_thickness_N_per_m);
+    q.membrane.poisson_ratio = U(r.membrane.poisson_ratio);
+    q.membrane.bending_modulus_N_m = U(r.membrane.bending_modulus_N_m);
+    q.membrane.rest_inverse = r.membrane.rest_inverse;
+    q.membrane.rest_area_m2 = r.membrane.rest_area_m2;
+    q.membrane.hinge = r.membrane.hinge;
+    q.membrane.hinge_rest_angle_rad = r.membrane.hinge_rest_angle_rad;
+    q.membrane.hinge_weight = r.membrane.hinge_weight;
     out.regions.push_back(std::move(q));
   }
   for (const auto& c : m.compartments) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "respira/sim/internal/parallel_for.h"
+#include "respira/sim/membrane.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
 #include "respira/sim/step/workspace.h"
@@ -202,6 +203,9 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     AddShapeMemoryForces(region, x, par, &ws->memory_self[r], &ws->memory_ring[r], &f,
                          r < ws->memory_order.size() ? &ws->memory_order[r] : nullptr);
   }
+  // Membranes (in-plane St-Venant-Kirchhoff and hinge bending, membrane.h).
+  for (const Region<T>& region : model.regions)
+    if (!region.membrane.empty()) AddMembraneForces(region.membrane, region.triangles, x, &f);
 }
 
 }  // namespace respira::sim
