@@ -398,6 +398,43 @@ TEST(Membrane, CriticalTimeStepOfOneTriangle) {
   EXPECT_NEAR(sim.EstimateCriticalTimeStep(), expected, 1e-4 * expected);
 }
 
+TEST(Membrane, CriticalTimeStepScalesWithEdgeForStretchAndEdgeSquaredForBending) {
+  // Abdominal-wall-like tissue (E 20 kPa, 10 mm thick, 1000 kg/m^3): Et =
+  // 200 N/m, D = E t^3 / (12 (1 - nu^2)) = 2.1e-3 N m, 10 kg/m^2, on spheres
+  // of radius 0.15 m with mean edges of about 23, 12 and 6 mm. In-plane
+  // waves give dt ~ h sqrt(rho_s / Et) (halves with h), bending dt ~ h^2
+  // sqrt(rho_s / D) (quarters with h).
+  const double R = 0.15, Et = 200.0, nu = 0.45, D = 2.1e-3, rho_s = 10.0;
+  double previous[2] = {0.0, 0.0};
+  for (int sub : {3, 4, 5}) {
+    Eigen::MatrixX3d V;
+    MatrixX3i F;
+    MakeIcosphere(sub, R, Eigen::Vector3d::Zero(), &V, &F);
+    double dt[2];
+    for (int bending = 0; bending < 2; ++bending) {
+      ModelBuilder b;
+      RegionParameters p;
+      p.mass_kg = rho_s * 4 * M_PI * R * R;
+      p.membrane = bending ? Moduli(0.0, nu, D) : Moduli(Et, nu, 0.0);
+      b.AddRegion("sphere", V, F, p);
+      Model<double> m = b.Build();
+      SimulationOptions o;
+      o.guard.estimate_critical_time_step = false;
+      Simulator<double> sim(&m, o);
+      dt[bending] = sim.EstimateCriticalTimeStep(300);
+    }
+    const double edge = std::sqrt(4 * M_PI * R * R / F.rows() * 4 / std::sqrt(3.0));
+    std::printf("sphere %d nodes, edge %.1f mm: critical dt in-plane %.4g s, bending %.4g s\n", int(V.rows()),
+                1e3 * edge, dt[0], dt[1]);
+    if (previous[0] > 0) {
+      EXPECT_NEAR(previous[0] / dt[0], 2.0, 0.3) << V.rows() << " nodes";
+      EXPECT_NEAR(previous[1] / dt[1], 4.0, 0.6) << V.rows() << " nodes";
+    }
+    previous[0] = dt[0];
+    previous[1] = dt[1];
+  }
+}
+
 TEST(Membrane, BuilderRejectsBadModuliAndBuildsRestData) {
   Eigen::MatrixX3d V;
   MatrixX3i F;
