@@ -35,6 +35,8 @@ if(TARGET respira_registration_tests AND TARGET respira)
   add_dependencies(respira_registration_tests respira)
 endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
+# The cast test checks every field of the (private) parameter map.
+target_include_directories(respira_calibration_tests PRIVATE ${PROJECT_SOURCE_DIR}/calibration/src)
 respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
 respira_test_folder(respira_report_tests ${CMAKE_CURRENT_SOURCE_DIR}/report respira::report)
 target_include_directories(respira_report_tests PRIVATE ${PROJECT_SOURCE_DIR}/report/src ${PROJECT_SOURCE_DIR}/data_io/src)

@@ -265,7 +265,8 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
           throw IoError(
               config.source, s.pointer_field,
               "parameter '" + s.name + "' changes " + print[g].first +
-                  ": the fit cannot take it as a parameter (only masses, damping, stiffnesses and gravity)");
+                  ": the fit cannot take it as a parameter (only masses, damping, stiffnesses, gravity, "
+                  "activation peak and timing, max_contraction, link rest lengths and load magnitudes)");
     }
     const std::vector<double> f1 = field_values(b1.model), f2 = field_values(b2.model);
     int moved = 0;
@@ -285,6 +286,14 @@ void Calibration::Impl::ProbeParameters(const data_io::Scene& base) {
                       "parameters '" + config.parameters[owner[i]].name + "' and '" + s.name +
                           "' both move " + FieldLabel(base.model, fields[i]) +
                           "; each number may be moved by one parameter");
+      // The period sets the breathing cycles the fit aligns its data to
+      // (warm-up cycles), takes the loop over and bootstraps by, all chosen
+      // once before the solve.
+      if (fields[i].kind == FieldKind::kActivationPeriod)
+        throw IoError(config.source, s.pointer_field,
+                      "parameter '" + s.name + "' moves " + FieldLabel(base.model, fields[i]) +
+                          ", which fixes the breathing cycles the fit aligns, loops and bootstraps over; "
+                          "it cannot be a parameter (its contraction_s, relaxation_s, start_s and peak can)");
       owner[i] = j;
       const double b = d1 / (p1 - s.start);
       map.entries.push_back({fields[i], j, f0[i] - b * s.start, b});

@@ -15,11 +15,35 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
     for (int k = 0; k < 9; ++k) f.push_back({FieldKind::kRigidInertia, int(i), k});
   }
   for (int k = 0; k < 3; ++k) f.push_back({FieldKind::kGravity, 0, k});
+  for (size_t i = 0; i < m.muscles.size(); ++i) {
+    const sim::Activation& a = m.muscles[i].activation;
+    if (a.kind() == sim::Activation::Kind::kPeriodic) {
+      for (FieldKind k : {FieldKind::kActivationPeriod, FieldKind::kActivationContraction,
+                          FieldKind::kActivationRelaxation, FieldKind::kActivationStart, FieldKind::kActivationPeak})
+        f.push_back({k, int(i), 0});
+    } else {
+      for (size_t e = 0; e < a.events().events().size(); ++e) f.push_back({FieldKind::kActivationEvent, int(i), int(e)});
+    }
+    f.push_back({FieldKind::kMaxContraction, int(i), 0});
+    for (size_t s = 0; s < m.muscles[i].fibres.size(); ++s) f.push_back({FieldKind::kContractedLength, int(i), int(s)});
+  }
+  for (size_t i = 0; i < m.links.size(); ++i) f.push_back({FieldKind::kLinkRestLength, int(i), 0});
+  for (size_t i = 0; i < m.local_forces.size(); ++i) {
+    for (int k = 0; k < 3; ++k) f.push_back({FieldKind::kLocalForce, int(i), k});
+    for (size_t e = 0; e < m.local_forces[i].factor.events().size(); ++e)
+      f.push_back({FieldKind::kLocalForceEvent, int(i), int(e)});
+  }
+  for (size_t i = 0; i < m.pressure_loads.size(); ++i) {
+    f.push_back({FieldKind::kPressure, int(i), 0});
+    for (size_t e = 0; e < m.pressure_loads[i].factor.events().size(); ++e)
+      f.push_back({FieldKind::kPressureEvent, int(i), int(e)});
+  }
   return f;
 }
 
 std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
-  const std::string i = std::to_string(f.index);
+  const std::string i = std::to_string(f.index), sub = std::to_string(f.sub);
+  auto muscle = [&](const std::string& what) { return what + " of muscle '" + m.muscles[f.index].region + "'"; };
   switch (f.kind) {
     case FieldKind::kMass:
       return "mass_kg of element " + i;
@@ -28,7 +52,7 @@ std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
     case FieldKind::kShapeMemoryK:
       return "k_elasticity_N_per_m of region '" + m.regions[f.index].name + "'";
     case FieldKind::kContractionK:
-      return "contraction k_N_per_m of muscle '" + m.muscles[f.index].region + "'";
+      return muscle("contraction k_N_per_m");
     case FieldKind::kLinkK:
       return "k_N_per_m of link '" + m.links[f.index].name + "'";
     case FieldKind::kActuatorK:
@@ -39,11 +63,42 @@ std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
       return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
     case FieldKind::kGravity:
       return "gravity_m_per_s2";
+    case FieldKind::kActivationPeriod:
+      return muscle("activation period_s");
+    case FieldKind::kActivationContraction:
+      return muscle("activation contraction_s");
+    case FieldKind::kActivationRelaxation:
+      return muscle("activation relaxation_s");
+    case FieldKind::kActivationStart:
+      return muscle("activation start_s");
+    case FieldKind::kActivationPeak:
+      return muscle("activation peak");
+    case FieldKind::kActivationEvent:
+      return muscle("activation event " + sub);
+    case FieldKind::kMaxContraction:
+      return muscle("max_contraction");
+    case FieldKind::kContractedLength:
+      return muscle("contracted length of fibre segment " + sub);
+    case FieldKind::kLinkRestLength:
+      return "rest_length_m of link '" + m.links[f.index].name + "'";
+    case FieldKind::kLocalForce:
+      return "force_N of local force '" + m.local_forces[f.index].name + "'";
+    case FieldKind::kLocalForceEvent:
+      return "event " + sub + " of local force '" + m.local_forces[f.index].name + "'";
+    case FieldKind::kPressure:
+      return "pressure_Pa of pressure load '" + m.pressure_loads[f.index].name + "'";
+    case FieldKind::kPressureEvent:
+      return "event " + sub + " of pressure load '" + m.pressure_loads[f.index].name + "'";
   }
   return "?";
 }
 
 namespace {
+// The event times (the values are fields).
+void AddTimes(std::vector<double>* v, const sim::PiecewiseLinear& f) {
+  for (const sim::TimeEvent& e : f.events()) v->push_back(e.time_s);
+}
+// Times and values, for functions that are not parameters.
 void Add(std::vector<double>* v, const sim::PiecewiseLinear& f) {
   for (const sim::TimeEvent& e : f.events()) {
     v->push_back(e.time_s);
@@ -89,34 +144,24 @@ std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::
     for (const auto& c : m.contacts) v.push_back(c.margin_m);
   }
   {
-    auto& v = group("a muscle's fibres or activation (rest lengths, max_contraction, timing, peak)");
+    auto& v = group("a muscle's fibres or the kind or event times of its activation");
     for (const auto& mc : m.muscles) {
       v.insert(v.end(), mc.fibres.rest_length_m.begin(), mc.fibres.rest_length_m.end());
-      v.insert(v.end(), mc.fibres.contracted_length_m.begin(), mc.fibres.contracted_length_m.end());
-      v.push_back(mc.fibres.max_contraction);
-      Add(&v, mc.activation.events());
-      const sim::PeriodicActivation& p = mc.activation.periodic();
-      v.insert(v.end(), {double(int(mc.activation.kind())), p.period_s, p.contraction_s, p.relaxation_s,
-                         p.start_s, p.peak});
+      v.push_back(double(int(mc.activation.kind())));
+      AddTimes(&v, mc.activation.events());
     }
   }
   {
-    auto& v = group("a link's rest length or attachment");
-    for (const auto& l : m.links) {
-      v.push_back(l.rest_length_m);
-      v.insert(v.end(), {l.barycentric.x(), l.barycentric.y(), l.barycentric.z()});
-    }
+    auto& v = group("a link's attachment");
+    for (const auto& l : m.links) v.insert(v.end(), {l.barycentric.x(), l.barycentric.y(), l.barycentric.z()});
   }
   {
-    auto& v = group("a load (force vector, pressure, events, LAF target) or a constraint");
+    auto& v = group("a load's elements or event times, a LAF target or a constraint");
     for (const auto& f : m.local_forces) {
-      v.insert(v.end(), {f.force_N.x(), f.force_N.y(), f.force_N.z(), double(f.elements.size())});
-      Add(&v, f.factor);
+      v.push_back(double(f.elements.size()));
+      AddTimes(&v, f.factor);
     }
-    for (const auto& p : m.pressure_loads) {
-      v.push_back(p.pressure_Pa);
-      Add(&v, p.factor);
-    }
+    for (const auto& p : m.pressure_loads) AddTimes(&v, p.factor);
     for (const auto& a : m.actuators) AddMatrix(&v, a.target_point_m);
     for (const auto& d : m.imposed_displacements) {
       v.insert(v.end(), {d.displacement_m.x(), d.displacement_m.y(), d.displacement_m.z()});

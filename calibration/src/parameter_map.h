@@ -16,15 +16,28 @@ namespace respira::calibration {
 // Every scene number a fit may free lands in one of these T fields of the
 // model. (A cast to Jet keeps them all: tests/calibration check each kind.)
 enum class FieldKind {
-  kMass,          // mass_kg[index]
-  kDamping,       // damping_N_s_per_m[index]
-  kShapeMemoryK,  // regions[index].memory.k_elasticity_N_per_m
-  kContractionK,  // muscles[index].k_N_per_m
-  kLinkK,         // links[index].k_N_per_m
-  kActuatorK,     // actuators[index].k_N_per_m
-  kRigidMass,     // rigid_bodies[index].mass_kg
-  kRigidInertia,  // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
-  kGravity,       // gravity_m_per_s2(sub)
+  kMass,               // mass_kg[index]
+  kDamping,            // damping_N_s_per_m[index]
+  kShapeMemoryK,       // regions[index].memory.k_elasticity_N_per_m
+  kContractionK,       // muscles[index].k_N_per_m
+  kLinkK,              // links[index].k_N_per_m
+  kActuatorK,          // actuators[index].k_N_per_m
+  kRigidMass,          // rigid_bodies[index].mass_kg
+  kRigidInertia,       // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
+  kGravity,            // gravity_m_per_s2(sub)
+  kActivationPeriod,   // muscles[index].activation.periodic().period_s
+  kActivationContraction,  // ... .contraction_s
+  kActivationRelaxation,   // ... .relaxation_s
+  kActivationStart,    // ... .start_s
+  kActivationPeak,     // ... .peak
+  kActivationEvent,    // muscles[index].activation.events().value(sub)
+  kMaxContraction,     // muscles[index].fibres.max_contraction
+  kContractedLength,   // muscles[index].fibres.contracted_length_m[sub] (moves with max_contraction)
+  kLinkRestLength,     // links[index].rest_length_m
+  kLocalForce,         // local_forces[index].force_N(sub)
+  kLocalForceEvent,    // local_forces[index].factor.value(sub)
+  kPressure,           // pressure_loads[index].pressure_Pa
+  kPressureEvent,      // pressure_loads[index].factor.value(sub)
 };
 
 struct FieldRef {
@@ -52,6 +65,32 @@ T& Field(sim::Model<T>& m, const FieldRef& f) {
       return m.rigid_bodies[f.index].mass_kg;
     case FieldKind::kRigidInertia:
       return m.rigid_bodies[f.index].inertia_body_kg_m2(f.sub / 3, f.sub % 3);
+    case FieldKind::kActivationPeriod:
+      return m.muscles[f.index].activation.periodic().period_s;
+    case FieldKind::kActivationContraction:
+      return m.muscles[f.index].activation.periodic().contraction_s;
+    case FieldKind::kActivationRelaxation:
+      return m.muscles[f.index].activation.periodic().relaxation_s;
+    case FieldKind::kActivationStart:
+      return m.muscles[f.index].activation.periodic().start_s;
+    case FieldKind::kActivationPeak:
+      return m.muscles[f.index].activation.periodic().peak;
+    case FieldKind::kActivationEvent:
+      return m.muscles[f.index].activation.events().value(f.sub);
+    case FieldKind::kMaxContraction:
+      return m.muscles[f.index].fibres.max_contraction;
+    case FieldKind::kContractedLength:
+      return m.muscles[f.index].fibres.contracted_length_m[f.sub];
+    case FieldKind::kLinkRestLength:
+      return m.links[f.index].rest_length_m;
+    case FieldKind::kLocalForce:
+      return m.local_forces[f.index].force_N(f.sub);
+    case FieldKind::kLocalForceEvent:
+      return m.local_forces[f.index].factor.value(f.sub);
+    case FieldKind::kPressure:
+      return m.pressure_loads[f.index].pressure_Pa;
+    case FieldKind::kPressureEvent:
+      return m.pressure_loads[f.index].factor.value(f.sub);
     case FieldKind::kGravity:
       break;
   }
@@ -64,8 +103,8 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m);
 std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f);
 
 // The numbers of a model and its options that a fit cannot change (geometry,
-// rest lengths, activation timing, loads, settings), in groups named for
-// messages.
+// fibre rest lengths, event times, load directions on elements, LAF targets,
+// constraints, settings), in groups named for messages.
 std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::Model<double>& m,
                                                                      const sim::SimulationOptions& o);
 

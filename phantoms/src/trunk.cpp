@@ -133,6 +133,7 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   }
   // Ribs.
   std::vector<Eigen::MatrixX3d> rib_V;
+  std::vector<sim::MatrixX3i> rib_F;
   std::vector<std::string>& rib_region = anatomy.ribs;
   int rigid_nodes = 8;
   for (int i = 0; i < N; ++i)
@@ -141,10 +142,14 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
       Eigen::MatrixX3d V;
       sim::MatrixX3i F;
       MakeBoxTube(line, rib_w, rib_h, &V, &F);
+      // The left rib (side -1, after its right twin): the right's triangles
+      // mirrored, so the pair are exact mirror images.
+      if (side < 0) F = MirroredTriangles(V, rib_V.back(), rib_F.back());
       const std::string name = RibName(side, i);
       regions.push_back(
           RigidRegion(name, scene.Mesh(name, V, F), 0.08, false, 0.08 / V.rows() / a.damping_time_s));
       rib_V.push_back(V);
+      rib_F.push_back(F);
       rib_region.push_back(name);
       rigid_nodes += static_cast<int>(V.rows());
       Eigen::Vector3d axis = (line.row(1) - line.row(0)).transpose();

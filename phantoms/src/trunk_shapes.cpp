@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -44,6 +46,27 @@ void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, 
   F->row(f++) << e + 0, e + 2, e + 3;
   if (MeshVolume(*V, *F) < 0)
     for (int i = 0; i < F->rows(); ++i) std::swap((*F)(i, 1), (*F)(i, 2));
+}
+
+MatrixX3i MirroredTriangles(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& twin_V, const MatrixX3i& twin_F) {
+  if (V.rows() != twin_V.rows())
+    throw std::invalid_argument("MirroredTriangles: " + std::to_string(V.rows()) + " vertices, but the twin has " +
+                                std::to_string(twin_V.rows()));
+  // Few vertices (a rib has a few hundred): a quadratic search is enough.
+  std::vector<int> to_mine(static_cast<size_t>(twin_V.rows()), -1);
+  for (Eigen::Index t = 0; t < twin_V.rows(); ++t) {
+    const Eigen::RowVector3d m(-twin_V(t, 0), twin_V(t, 1), twin_V(t, 2));
+    Eigen::Index best = 0;
+    const double d = (V.rowwise() - m).rowwise().squaredNorm().minCoeff(&best);
+    if (!(d <= 1e-24))
+      throw std::invalid_argument("MirroredTriangles: twin vertex " + std::to_string(t) +
+                                  " has no mirror image among the vertices");
+    to_mine[t] = static_cast<int>(best);
+  }
+  MatrixX3i F(twin_F.rows(), 3);
+  for (Eigen::Index f = 0; f < twin_F.rows(); ++f)
+    F.row(f) << to_mine[twin_F(f, 0)], to_mine[twin_F(f, 2)], to_mine[twin_F(f, 1)];
+  return F;
 }
 
 void MakeStraightBoxTube(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double width_m, double height_m,

@@ -11,10 +11,6 @@ namespace respira::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-bool Finite(double x) { return std::isfinite(x); }
-
 // Global element index -> position in `elements` (or -1), sized to X.
 std::vector<int> LocalIndex(const Matrix3X<double>& X, const std::vector<Index>& elements, const char* what) {
   std::vector<int> local(static_cast<size_t>(X.cols()), -1);
@@ -59,96 +55,7 @@ void CheckOptions(const FibreOptions& o, const char* what) {
 
 }  // namespace
 
-// ---------------------------------------------------------------- activation
-
-Activation Activation::Events(PiecewiseLinear events) {
-  Activation a;
-  a.kind_ = Kind::kEvents;
-  a.events_ = std::move(events);
-  return a;
-}
-
-Activation Activation::Periodic(const PeriodicActivation& p) {
-  Activation a;
-  a.kind_ = Kind::kPeriodic;
-  a.periodic_ = p;
-  return a;
-}
-
-bool Activation::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (kind_ == Kind::kEvents) {
-    std::string e;
-    if (!events_.IsValid(&e)) return fail("activation events: " + e);
-    for (size_t i = 0; i < events_.events().size(); ++i) {
-      const double v = events_.events()[i].value;
-      if (!(v >= 0.0 && v <= 1.0))
-        return fail("activation event " + std::to_string(i) + ": value " + std::to_string(v) +
-                    " is outside [0, 1]");
-    }
-    return true;
-  }
-  const PeriodicActivation& p = periodic_;
-  if (!Finite(p.start_s)) return fail("periodic activation: start_s is not finite");
-  if (!(p.period_s > 0.0) || !Finite(p.period_s)) return fail("periodic activation: period_s must be > 0");
-  if (!(p.contraction_s > 0.0) || !Finite(p.contraction_s))
-    return fail("periodic activation: contraction_s must be > 0");
-  if (!(p.relaxation_s > 0.0) || !Finite(p.relaxation_s))
-    return fail("periodic activation: relaxation_s must be > 0");
-  if (p.contraction_s + p.relaxation_s > p.period_s)
-    return fail("periodic activation: contraction_s + relaxation_s exceeds period_s");
-  if (!(p.peak >= 0.0 && p.peak <= 1.0)) return fail("periodic activation: peak must be in [0, 1]");
-  return true;
-}
-
-double Activation::operator()(double t_s) const {
-  if (kind_ == Kind::kEvents) return events_(t_s);
-  const PeriodicActivation& p = periodic_;
-  if (!(t_s >= p.start_s)) return 0.0;
-  double s = std::fmod(t_s - p.start_s, p.period_s);
-  if (s < 0.0) s += p.period_s;  // round-off guard
-  if (s < p.contraction_s) return p.peak * 0.5 * (1.0 - std::cos(kPi * s / p.contraction_s));
-  s -= p.contraction_s;
-  if (s < p.relaxation_s) return p.peak * 0.5 * (1.0 + std::cos(kPi * s / p.relaxation_s));
-  return 0.0;
-}
-
-double Activation::MaxValue() const {
-  if (kind_ == Kind::kPeriodic) return periodic_.peak;
-  double m = 0.0;  // the value before the first event
-  for (const TimeEvent& e : events_.events()) m = std::max(m, e.value);
-  return m;
-}
-
 // ---------------------------------------------------------------- fibres
-
-bool ContractionFibres::IsValid(Index num_elements, std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (rest_length_m.size() != segments.size() || contracted_length_m.size() != segments.size())
-    return fail("contraction fibres: " + std::to_string(segments.size()) + " segments but " +
-                std::to_string(rest_length_m.size()) + " rest lengths and " +
-                std::to_string(contracted_length_m.size()) + " contracted lengths");
-  if (!(max_contraction >= 0.0 && max_contraction < 1.0))
-    return fail("contraction fibres: max_contraction must be in [0, 1)");
-  for (size_t s = 0; s < segments.size(); ++s) {
-    const auto [i, j] = segments[s];
-    const std::string where = "contraction fibres: segment " + std::to_string(s) + ": ";
-    if (i < 0 || i >= num_elements || j < 0 || j >= num_elements)
-      return fail(where + "element index out of range [0, " + std::to_string(num_elements) + ")");
-    if (i == j) return fail(where + "both ends are element " + std::to_string(i));
-    const double L0 = rest_length_m[s], Lc = contracted_length_m[s];
-    if (!(L0 > 0.0) || !Finite(L0)) return fail(where + "rest length must be positive and finite");
-    if (!Finite(Lc) || std::abs(Lc - (1.0 - max_contraction) * L0) > 1e-12 * L0)
-      return fail(where + "contracted length is not (1 - max_contraction) * rest length");
-  }
-  return true;
-}
 
 std::vector<std::pair<Index, Index>> UniqueEdges(const Triangles& F) {
   std::vector<std::pair<Index, Index>> edges;

@@ -4,19 +4,25 @@
 // simulated data, recovery from 2x / 0.5x starts).
 #include "respira/calibration/calibration.h"
 
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "apps/cli_test_util.h"
 #include "respira/data_io/error.h"
 #include "respira/data_io/markers.h"
 #include "respira/data_io/mesh_io.h"
+#include "respira/data_io/scene.h"
+
+#include "parameter_map.h"  // calibration/src: the fields a pointer can name (the cast test)
 
 namespace respira::calibration {
 #include <unistd.h>
@@ -178,8 +184,9 @@ TEST(Calibration, ParametersThatAreNotModelParametersAreErrorsBeforeAnySimulatio
   EXPECT_NE(error_of({p}, data).find("simulation settings"), std::string::npos) << error_of({p}, data);
   p = {"tolerance", "/compartments/0/tolerance_relative", "", 1e-12, 1e-13, 1e-10};
   EXPECT_NE(error_of({p}, data).find("changes the geometry"), std::string::npos) << error_of({p}, data);
+  // A load's magnitude is a parameter (issue 12 item 5); its elements and event times are not.
   p = {"push", "/loads/0/total_force_N/0", "factor", 1, 0.5, 2};
-  EXPECT_NE(error_of({p}, data).find("changes a load"), std::string::npos) << error_of({p}, data);
+  EXPECT_EQ(error_of({p}, data), "");
   p = {"radius", "/loads/0/elements/within_sphere/radius_m", "", 0.0175, 0.0174, 0.0176};
   EXPECT_NE(error_of({p}, data).find("changes nothing the simulator uses"), std::string::npos)
       << error_of({p}, data);
@@ -222,6 +229,22 @@ std::vector<Param> TrunkParams(const std::vector<double>& start) {
 }
 const std::vector<double> kTruth = {200, 3000, 1, 5};
 
+// TrunkScene with the rest length of link costal_R06_0 written out (its
+// distance at rest), so that a pointer can name it.
+const std::string& TrunkRestScene() {
+  static const std::string path = [] {
+    const data_io::Scene loaded = data_io::LoadScene(TrunkScene());
+    Json scene = Json::parse(std::ifstream(TrunkScene()));
+    for (auto& l : scene["links"])
+      for (const auto& ml : loaded.model.links)
+        if (ml.name == "costal_R06_0" && l["name"] == ml.name) l["rest_length_m"] = ml.rest_length_m;
+    const std::string out = (fs::path(TrunkScene()).parent_path() / "scene_rest.json").string();
+    WriteText(out, scene.dump(1));
+    return out;
+  }();
+  return path;
+}
+
 TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDifferences) {
   const std::string dir = TestDir("trunk_derivatives");
   const Json data = ZeroData(dir, {"lungs.volume_m3", "abdomen_compartment.pressure_Pa", "sternum.y_m"},
@@ -232,8 +255,191 @@ TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDiffere
   params.push_back({"costal_k", "/links/name=costal_R06_0/k_N_per_m", "", 2000, 500, 4000});
   params.push_back({"sternum_mass", "/regions/name=sternum/mass_kg", "", 0.1, 0.05, 0.2});
   params.push_back({"gravity_z", "/environment/gravity_m_per_s2/2", "", 0, -10, 10, "identity"});
-  Calibration fit(Config(dir, ConfigJson(TrunkScene(), 0.25, params, data)));
-  ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2}, 1e-4);
+  // The diaphragm's activation peak and contraction timing, and its max_contraction.
+  const std::string activation = "/regions/name=diaphragm/contraction/activation/periodic/";
+  params.push_back({"peak", activation + "peak", "", 0.9, 0.3, 1});
+  params.push_back({"contraction_s", activation + "contraction_s", "", 0.2, 0.1, 0.3, "identity"});
+  params.push_back({"max_contraction", "/regions/name=diaphragm/contraction/max_contraction", "", 0.3, 0.1, 0.6});
+  // A link's rest length (the trunk's are implicit: the scene gets that one's explicitly).
+  params.push_back({"costal_rest", "/links/name=costal_R06_0/rest_length_m", "factor", 1, 0.5, 2});
+  Calibration fit(Config(dir, ConfigJson(TrunkRestScene(), 0.25, params, data)));
+  ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2, 0.9, 0.18, 0.35, 1.01}, 1e-4);
+}
+
+// The sphere with a pressure load besides its push: local force magnitude
+// and event value, pressure load magnitude and event value.
+TEST(Calibration, SphereLoadMagnitudesAndEventValuesHaveExactDerivatives) {
+  const std::string dir = TestDir("sphere_loads");
+  Json scene = Json::parse(std::ifstream(SphereScene()));
+  scene["loads"].push_back({{"type", "pressure"},
+                            {"name", "outside"},
+                            {"region", "sphere"},
+                            {"pressure_Pa", 40},
+                            {"events", {{0.0, 0.0}, {0.2, 1.0}}}});
+  for (auto& r : scene["regions"]) r["mesh"]["file"] = (fs::path(SphereScene()).parent_path() / "sphere.ply").string();
+  WriteText(dir + "/scene.json", scene.dump(1));
+  const std::vector<double> t = Times(0.0, 0.25, 26);
+  const Json data = ZeroData(dir, {"sphere.pressure_Pa", "pushed.x_m", "top.z_m"}, t, {1.0, 1e-4, 1e-4});
+  const std::vector<Param> params = {
+      {"push", "/loads/name=push/total_force_N/0", "factor", 1, 0.2, 5},
+      {"push_event", "/loads/name=push/events/2/1", "", 1, 0.2, 2},
+      {"pressure", "/loads/name=outside/pressure_Pa", "", 40, 5, 100},
+      {"pressure_event", "/loads/name=outside/events/1/1", "", 1, 0.2, 2}};
+  Calibration fit(Config(dir, ConfigJson(dir + "/scene.json", 0.25, params, data)));
+  ExpectExactMatchesCentral(&fit, {1.3, 0.8, 55, 1.2}, 1e-4);
+}
+
+// The sphere made a muscle: an incompressible icosphere contracting along z
+// with a periodic twitch (0.3 s: 0.1 s contraction, 0.1 s relaxation, from
+// 0.02 s), in the sphere's directory (its mesh path stays relative).
+const std::string& MuscleSphereScene() {
+  static const std::string path = [] {
+    Json scene = Json::parse(std::ifstream(SphereScene()));
+    Json& r = scene["regions"][0];
+    r["kind"] = "muscular";
+    r["contraction"] = {{"k_N_per_m", 20},
+                        {"direction", {0, 0, 1}},
+                        {"max_contraction", 0.3},
+                        {"activation",
+                         {{"periodic",
+                           {{"period_s", 0.3}, {"contraction_s", 0.1}, {"relaxation_s", 0.1}, {"start_s", 0.02}, {"peak", 0.9}}}}}};
+    const std::string out = (fs::path(SphereScene()).parent_path() / "muscle_sphere.json").string();
+    WriteText(out, scene.dump(1));
+    return out;
+  }();
+  return path;
+}
+
+TEST(Calibration, MuscleActivationAndMaxContractionHaveExactDerivatives) {
+  const std::string dir = TestDir("muscle_sphere_derivatives");
+  const Json data = ZeroData(dir, {"top.z_m", "pushed.x_m", "sphere.pressure_Pa"}, Times(0.0, 0.25, 26),
+                             {1e-4, 1e-4, 1.0});
+  const std::string activation = "/regions/name=sphere/contraction/activation/periodic/";
+  const std::vector<Param> params = {
+      {"peak", activation + "peak", "", 0.9, 0.3, 1},
+      {"contraction_s", activation + "contraction_s", "", 0.1, 0.05, 0.15, "identity"},
+      {"relaxation_s", activation + "relaxation_s", "", 0.1, 0.05, 0.15, "identity"},
+      {"start_s", activation + "start_s", "", 0.02, 0, 0.05, "identity"},
+      {"max_contraction", "/regions/name=sphere/contraction/max_contraction", "", 0.3, 0.1, 0.6}};
+  Calibration fit(Config(dir, ConfigJson(MuscleSphereScene(), 0.25, params, data)));
+  ExpectExactMatchesCentral(&fit, {0.8, 0.09, 0.11, 0.03, 0.35}, 1e-4);
+}
+
+// The activation period fixes the cycles the fit aligns, loops and
+// bootstraps over: refused before any simulation, with the reason.
+TEST(Calibration, ActivationPeriodIsRefusedAsAParameter) {
+  const std::string dir = TestDir("period");
+  const Json data = ZeroData(dir, {"top.z_m"}, Times(0.0, 0.1, 5), {1e-4});
+  const std::vector<Param> params = {
+      {"period", "/regions/name=sphere/contraction/activation/periodic/period_s", "", 0.3, 0.25, 1}};
+  try {
+    Calibration fit(Config(dir, ConfigJson(MuscleSphereScene(), 0.1, params, data)));
+    ADD_FAILURE() << "the period was accepted";
+  } catch (const data_io::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("activation period_s of muscle 'sphere'"), std::string::npos) << e.what();
+  }
+}
+
+// Issue 10 section 2: a cast keeps every field a pointer can name. A trunk
+// with a muscle of each activation kind, a local force and a pressure load,
+// every field (AllFields: every kind) set to a distinct value, cast to
+// Jet<double, 4>: each value is kept with a zero derivative part, and after
+// ApplyParameters with seeded parameters each carries its seed.
+TEST(Calibration, CastToJetKeepsEveryKindOfParameterField) {
+  using Jet = ceres::Jet<double, 4>;
+  sim::Model<double> m = data_io::LoadScene(TrunkScene()).model;
+  ASSERT_FALSE(m.muscles.empty());
+  sim::MuscleContraction<double> events = m.muscles[0];
+  events.activation = sim::Activation::Events(sim::PiecewiseLinear({{0.0, 0.1}, {0.2, 0.9}, {0.4, 0.0}}));
+  m.muscles.push_back(events);
+  sim::LocalForce push;
+  push.name = "push";
+  push.elements = {0, 1};
+  push.force_N = Eigen::Vector3d(0.1, 0.2, 0.3);
+  push.factor = sim::PiecewiseLinear({{0.0, 0.0}, {0.1, 1.0}});
+  m.local_forces.push_back(push);
+  sim::PressureLoad load;
+  load.name = "load";
+  load.triangles = m.regions[m.FindRegion("abdomen")].triangles;
+  load.pressure_Pa = 30;
+  load.factor = sim::PiecewiseLinear({{0.0, 0.5}, {0.3, 1.0}});
+  m.pressure_loads.push_back(load);
+  ASSERT_FALSE(m.links.empty());
+  ASSERT_FALSE(m.actuators.empty());
+  ASSERT_FALSE(m.rigid_bodies.empty());
+
+  const std::vector<FieldRef> fields = AllFields(m);
+  std::set<int> kinds;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    Field(m, fields[i]) = 1.0 + 1e-3 * static_cast<double>(i);
+    kinds.insert(static_cast<int>(fields[i].kind));
+  }
+  EXPECT_EQ(kinds.size(), static_cast<size_t>(FieldKind::kPressureEvent) + 1) << "the model has every kind";
+
+  sim::Model<Jet> mj = sim::CastModel<Jet>(m);
+  ParameterMap map;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    const Jet& f = Field(mj, fields[i]);
+    EXPECT_EQ(f.a, Field(m, fields[i])) << FieldLabel(m, fields[i]);
+    EXPECT_EQ(f.v.norm(), 0.0) << FieldLabel(m, fields[i]);
+    map.entries.push_back({fields[i], static_cast<int>(i % 4), Field(m, fields[i]), 2.0});
+  }
+  // Read directly too, not only through Field(): the new T members.
+  EXPECT_EQ(mj.local_forces[0].force_N(1).a, Field(m, {FieldKind::kLocalForce, 0, 1}));
+  EXPECT_EQ(mj.pressure_loads[0].pressure_Pa.a, m.pressure_loads[0].pressure_Pa);
+  EXPECT_EQ(mj.pressure_loads[0].factor.events()[1].value.a, m.pressure_loads[0].factor.events()[1].value);
+  EXPECT_EQ(mj.links[0].rest_length_m.a, m.links[0].rest_length_m);
+  EXPECT_EQ(mj.muscles[0].activation.periodic().start_s.a, m.muscles[0].activation.periodic().start_s);
+  EXPECT_EQ(mj.muscles[1].activation.events().events()[2].value.a, m.muscles[1].activation.events().events()[2].value);
+  EXPECT_EQ(mj.muscles[0].fibres.max_contraction.a, m.muscles[0].fibres.max_contraction);
+  EXPECT_EQ(mj.muscles[0].fibres.contracted_length_m.back().a, m.muscles[0].fibres.contracted_length_m.back());
+
+  std::vector<Jet> p(4);
+  for (int j = 0; j < 4; ++j) p[j] = Jet(0.0, j);
+  ApplyParameters(map, p, &mj);
+  for (size_t i = 0; i < fields.size(); ++i) {
+    const Jet& f = Field(mj, fields[i]);
+    Eigen::Vector4d seed = Eigen::Vector4d::Zero();
+    seed(static_cast<int>(i % 4)) = 2.0;
+    EXPECT_EQ(f.a, Field(m, fields[i])) << FieldLabel(m, fields[i]);
+    EXPECT_EQ((f.v - seed).norm(), 0.0) << FieldLabel(m, fields[i]);
+  }
+}
+
+// A twin of the 20 mm trunk's one breath: the diaphragm's activation peak
+// and contraction time, from the lung volume curve, noise-free, from starts
+// 25% off: recovered within 1%.
+TEST(Calibration, TwinTrunkRecoversActivationPeakAndContractionTime) {
+  const std::string dir = TestDir("twin_activation");
+  const std::string activation = "/regions/name=diaphragm/contraction/activation/periodic/";
+  auto params = [&](double peak, double contraction_s) {
+    return std::vector<Param>{{"peak", activation + "peak", "", peak, 0.3, 1},
+                              {"contraction_s", activation + "contraction_s", "", contraction_s, 0.1, 0.3,
+                               "identity"}};
+  };
+  const std::vector<double> truth = {0.8, 0.22}, start = {0.6, 0.17};
+  const double duration = 0.5;
+  const std::vector<double> t = Times(0.0, duration, 51);
+  Eigen::VectorXd r;
+  {
+    Calibration at_truth(Config(dir, ConfigJson(TrunkScene(), duration, params(truth[0], truth[1]),
+                                                ZeroData(dir, {"lungs.volume_m3"}, t, {1.0}))));
+    ASSERT_TRUE(at_truth.Residuals(truth, Derivatives::kCentral, &r, nullptr));
+  }
+  const std::vector<double> y(r.data(), r.data() + r.size());
+  const double range = *std::max_element(y.begin(), y.end()) - *std::min_element(y.begin(), y.end());
+  ASSERT_GT(range, 1e-5) << "a breath";
+  WriteText(dir + "/volume.csv", CurveCsv("lungs.volume_m3", t, y));
+  const Json data = Json::array(
+      {{{"kind", "monitor"}, {"file", "volume.csv"}, {"columns", {{"lungs.volume_m3", 1}}}, {"sigma", 1e-3 * range}}});
+  Json c = ConfigJson(TrunkScene(), duration, params(start[0], start[1]), data);
+  c["solver"] = {{"max_iterations", 25}};
+  Calibration fit(Config(dir, c));
+  const CalibrationSummary s = fit.Solve();
+  std::cout << s.FullReport();
+  EXPECT_TRUE(s.converged) << s.message;
+  for (size_t j = 0; j < truth.size(); ++j)
+    EXPECT_NEAR(s.parameters[j].value / truth[j], 1.0, 0.01) << s.parameters[j].name;
 }
 
 TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {

@@ -2,9 +2,14 @@
 // surfaces where promised, the documented positions, and determinism.
 #include "respira/phantoms/trunk_shapes.h"
 
+#include "respira/phantoms/trunk.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -171,6 +176,47 @@ TEST(TrunkShapes, MeanEdgeAndDeterminism) {
   MatrixX3i F(1, 3);
   F << 0, 1, 2;
   EXPECT_NEAR(respira::phantoms::MeanEdgeLength(V, F), 4.0, 1e-12);  // (3 + 4 + 5) / 3
+}
+
+
+// Issue 12 item 5: the left ribs are the right ribs' mirror images, triangles
+// included (each quad was split along the other diagonal before, and the
+// volumes differed by 2.2%), and every rib is outward (positive volume).
+TEST(TrunkShapes, LeftRibsAreExactMirrorImagesOfTheRightRibs) {
+  respira::phantoms::TrunkOptions options;
+  options.mean_edge_m = 0.02;
+  const respira::phantoms::TrunkPhantom trunk = respira::phantoms::MakeTrunkPhantom(options);
+  const std::vector<std::string>& ribs = trunk.anatomy.ribs;
+  ASSERT_EQ(ribs.size(), 2u * static_cast<size_t>(options.ribs));
+  for (size_t r = 0; r + 1 < ribs.size(); r += 2) {
+    ASSERT_EQ(ribs[r][4], 'R');
+    ASSERT_EQ(ribs[r + 1][4], 'L');
+    const respira::data_io::Mesh& right = trunk.scene.Mesh(ribs[r]);
+    const respira::data_io::Mesh& left = trunk.scene.Mesh(ribs[r + 1]);
+    const double vr = respira::sim::MeshVolume(right.V, right.F), vl = respira::sim::MeshVolume(left.V, left.F);
+    // A 12 x 8 mm section over at least 0.1 m of arc.
+    EXPECT_GT(vr, 0.012 * 0.008 * 0.1) << ribs[r];
+    EXPECT_GT(vl, 0.012 * 0.008 * 0.1) << ribs[r + 1];
+    EXPECT_NEAR(vl / vr, 1.0, 1e-9) << ribs[r + 1] << " against " << ribs[r];
+    const auto topo = respira::sim::AnalyzeSurface(left.F, static_cast<int>(left.V.rows()));
+    EXPECT_EQ(topo.boundary_edges, 0);
+    EXPECT_TRUE(topo.oriented);
+  }
+}
+
+TEST(TrunkShapes, MirroredTrianglesReverseTheWindingOnTheMirroredVertices) {
+  Eigen::MatrixX3d path(3, 3);
+  path << 0.02, 0, 0, 0.05, 0.01, 0, 0.07, 0.04, 0.01;  // bent: non-planar quads
+  Eigen::MatrixX3d V, W;
+  MatrixX3i F, G;
+  respira::phantoms::MakeBoxTube(path, 0.02, 0.01, &V, &F);
+  Eigen::MatrixX3d mirror_path = path;
+  mirror_path.col(0) *= -1;
+  respira::phantoms::MakeBoxTube(mirror_path, 0.02, 0.01, &W, &G);
+  const MatrixX3i M = respira::phantoms::MirroredTriangles(W, V, F);
+  EXPECT_NEAR(respira::sim::MeshVolume(W, M), respira::sim::MeshVolume(V, F), 1e-18);
+  EXPECT_GT(respira::sim::MeshVolume(W, M), 0.0);
+  EXPECT_THROW(respira::phantoms::MirroredTriangles(V, V, F), std::invalid_argument);  // not a mirror
 }
 
 }  // namespace

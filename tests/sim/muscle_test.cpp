@@ -230,6 +230,53 @@ TEST(MuscleActivation, MaxValue) {
   EXPECT_NEAR(a(p.contraction_s), 0.6, 1e-15);  // ... the peak is reached at the end of the contraction
 }
 
+// The periodic twitch on Jets: the derivative with respect to each of its
+// five numbers matches central differences of the double activation, at
+// times in every phase and cycle (the third cycle: ds/dperiod = -2), also
+// next to the joints, where a is C1 and the derivative has no jump.
+TEST(Activation, JetDerivativesOfEveryPeriodicNumberMatchCentralDifferences) {
+  using Jet = ceres::Jet<double, 5>;
+  const PeriodicActivation p{2.0, 0.7, 0.5, 0.3, 0.8};
+  auto at = [&](int j, double delta) {
+    PeriodicActivation q = p;
+    double* field[5] = {&q.period_s, &q.contraction_s, &q.relaxation_s, &q.start_s, &q.peak};
+    *field[j] += delta;
+    return Activation::Periodic(q);
+  };
+  const PeriodicActivationT<Jet> pj{Jet(p.period_s, 0), Jet(p.contraction_s, 1), Jet(p.relaxation_s, 2),
+                                    Jet(p.start_s, 3), Jet(p.peak, 4)};
+  const ActivationT<Jet> aj = ActivationT<Jet>::Periodic(pj);
+  int checked = 0;
+  for (double t : {0.35, 0.6, 0.999, 1.01, 1.2, 1.49, 1.51, 2.0, 2.29, 2.31, 4.32, 4.9, 5.2}) {
+    const Jet a = aj(t);
+    EXPECT_EQ(a.a, Activation::Periodic(p)(t)) << "t = " << t << ": the value is the double path's";
+    for (int j = 0; j < 5; ++j) {
+      const double h = 1e-6;
+      const double central = (at(j, h)(t) - at(j, -h)(t)) / (2 * h);
+      EXPECT_NEAR(a.v[j], central, 1e-6 * std::max(1.0, std::abs(central))) << "t = " << t << ", number " << j;
+      checked += std::abs(central) > 1e-3;
+    }
+  }
+  EXPECT_GE(checked, 25) << "most derivatives are not zero";
+  // Before the start and at rest: 0 with zero derivative.
+  EXPECT_EQ(aj(0.1).a, 0.0);
+  EXPECT_EQ(aj(0.1).v.norm(), 0.0);
+  EXPECT_EQ(aj(1.9).v.norm(), 0.0);
+}
+
+// Event values of Jet scalar: the activation is linear in them.
+TEST(Activation, JetEventValuesCarryTheirDerivatives) {
+  using Jet = ceres::Jet<double, 2>;
+  const ActivationT<Jet> a =
+      ActivationT<Jet>::Events(PiecewiseLinearT<Jet>({{0.0, Jet(0.2, 0)}, {1.0, Jet(0.6, 1)}}));
+  const Jet v = a(0.25);
+  EXPECT_NEAR(v.a, 0.3, 1e-15);
+  EXPECT_NEAR(v.v[0], 0.75, 1e-15);
+  EXPECT_NEAR(v.v[1], 0.25, 1e-15);
+  EXPECT_EQ(a.MaxValue().v[1], 1.0);  // the largest event, with its derivative
+  EXPECT_EQ(a(-1.0).v.norm(), 0.0);
+}
+
 // ---------------------------------------------------------------- fibres
 
 std::set<std::pair<Index, Index>> LongitudinalTubeEdges(int around, int rings) {

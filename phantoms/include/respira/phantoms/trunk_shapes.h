@@ -23,6 +23,16 @@ using sim::MatrixX3i;
 // distinct, width_m, height_m > 0.
 void MakeBoxTube(const Eigen::MatrixX3d& path, double width_m, double height_m, Eigen::MatrixX3d* V, MatrixX3i* F);
 
+// The triangulation of a mesh that is the mirror image (x -> -x) of `twin`:
+// V's vertices are twin_V's mirrored, in any order; the result is twin_F with
+// each index moved to its mirrored vertex and the winding reversed, so the
+// outward normals stay outward and the two meshes are exact mirror images
+// (the same volume). Why: a mesh generated separately for each side can
+// split its quads along the other diagonal (the left and right ribs' volumes
+// differed by 2.2%, issue 12 item 5). Throws std::invalid_argument when a
+// twin vertex has no mirror in V within 1e-12 m.
+MatrixX3i MirroredTriangles(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& twin_V, const MatrixX3i& twin_F);
+
 // MakeBoxTube along the straight segment from `from` to `to` (m).
 void MakeStraightBoxTube(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double width_m, double height_m,
                          Eigen::MatrixX3d* V, MatrixX3i* F);

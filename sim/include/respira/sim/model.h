@@ -67,22 +67,27 @@ struct Compartment {
   std::vector<int32_t> corner;  // f * 3 + corner
 };
 
-// A locally applied force: force_N * factor(t) on each listed element.
-struct LocalForce {
+// A locally applied force: force_N * factor(t) on each listed element. The
+// vector and the factor's values are of the model's scalar (fit parameters).
+template <typename T>
+struct LocalForceT {
   std::string name;
   std::vector<Index> elements;
-  Eigen::Vector3d force_N = Eigen::Vector3d::Zero();
-  PiecewiseLinear factor = PiecewiseLinear::Constant();
+  Vec3<T> force_N = Vec3<T>::Zero();
+  PiecewiseLinearT<T> factor = PiecewiseLinearT<T>::Constant();
 };
+using LocalForce = LocalForceT<double>;
 
 // A pressure load on a closed contour: F_i = -p(t) grad_i V, p in Pa
-// (positive p pushes inwards, i.e. compresses).
-struct PressureLoad {
+// (positive p pushes inwards, i.e. compresses); p(t) = pressure_Pa factor(t).
+template <typename T>
+struct PressureLoadT {
   std::string name;
   Triangles triangles;
-  double pressure_Pa = 0.0;
-  PiecewiseLinear factor = PiecewiseLinear::Constant();
+  T pressure_Pa = T(0);
+  PiecewiseLinearT<T> factor = PiecewiseLinearT<T>::Constant();
 };
+using PressureLoad = PressureLoadT<double>;
 
 // A Linear Actuator Force F = -k (P - P_target) on one element. The target
 // comes from a provider: a fixed point, a point that follows another element,
@@ -112,7 +117,7 @@ struct ElasticLink {
   std::array<Index, 3> corners{0, 0, 0};
   Eigen::Vector3d barycentric = Eigen::Vector3d(1, 0, 0);
   T k_N_per_m = T(0);
-  double rest_length_m = 0.0;
+  T rest_length_m = T(0);
 };
 
 // x_i(t) = x_rest_i + displacement_m * factor(t) for each listed element.
@@ -145,8 +150,8 @@ struct Model {
 
   // ---- forces
   Vec3<T> gravity_m_per_s2 = Vec3<T>::Zero();
-  std::vector<LocalForce> local_forces;
-  std::vector<PressureLoad> pressure_loads;
+  std::vector<LocalForceT<T>> local_forces;
+  std::vector<PressureLoadT<T>> pressure_loads;
   std::vector<LinearActuator<T>> actuators;
   std::vector<ElasticLink<T>> links;
   // Contractions of muscular regions: activated LAFs along their fibres.

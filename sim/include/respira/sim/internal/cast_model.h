@@ -53,8 +53,10 @@ Model<U> CastModel(const Model<double>& m) {
     out.compartments.push_back(std::move(q));
   }
   out.gravity_m_per_s2 = m.gravity_m_per_s2.template cast<U>();
-  out.local_forces = m.local_forces;
-  out.pressure_loads = m.pressure_loads;
+  for (const auto& f : m.local_forces)
+    out.local_forces.push_back({f.name, f.elements, Vec3<U>(f.force_N.template cast<U>()), f.factor.template Cast<U>()});
+  for (const auto& p : m.pressure_loads)
+    out.pressure_loads.push_back({p.name, p.triangles, U(p.pressure_Pa), p.factor.template Cast<U>()});
   for (const auto& a : m.actuators) {
     LinearActuator<U> q;
     q.name = a.name;
@@ -76,7 +78,7 @@ Model<U> CastModel(const Model<double>& m) {
     q.corners = l.corners;
     q.barycentric = l.barycentric;
     q.k_N_per_m = U(l.k_N_per_m);
-    q.rest_length_m = l.rest_length_m;
+    q.rest_length_m = U(l.rest_length_m);
     out.links.push_back(q);
   }
   for (const auto& b : m.rigid_bodies) {

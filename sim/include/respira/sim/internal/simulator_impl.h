@@ -180,9 +180,9 @@ void Simulator<T>::MakeNodeLists() {
     if (a.target_kind == LinearActuator<T>::TargetKind::kElement) both(a.target_element);
     if (a.target_kind == LinearActuator<T>::TargetKind::kFunction) read_all = true;
   }
-  for (const LocalForce& lf : model_->local_forces)
+  for (const LocalForceT<T>& lf : model_->local_forces)
     for (Index e : lf.elements) needs_force.at(e) = 1;
-  for (const PressureLoad& pl : model_->pressure_loads)
+  for (const PressureLoadT<T>& pl : model_->pressure_loads)
     for (Eigen::Index f = 0; f < pl.triangles.rows(); ++f)
       for (int k = 0; k < 3; ++k) both(pl.triangles(f, k));
   for (const MuscleContraction<T>& mc : model_->muscles)

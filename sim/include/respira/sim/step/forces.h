@@ -151,15 +151,18 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     internal::ParallelFor(n, par, field);
   }
   // Locally applied forces, known in intensity and direction at any time.
-  for (const LocalForce& lf : model.local_forces) {
-    const T s = T(lf.factor(t_s));
-    if (s == T(0)) continue;
-    const Vec3<T> F = lf.force_N.template cast<T>() * s;
+  for (const LocalForceT<T>& lf : model.local_forces) {
+    const T s = lf.factor(t_s);
+    // Skipped only in double: a Jet factor of value 0 may carry a derivative.
+    if constexpr (std::is_same_v<T, double>) {
+      if (s == 0.0) continue;
+    }
+    const Vec3<T> F = lf.force_N * s;
     for (Index e : lf.elements) f.col(e) += F;
   }
   // Pressure loads: F_i = -p grad_i V (serial: small and rare).
-  for (const PressureLoad& pl : model.pressure_loads) {
-    const T p = T(pl.pressure_Pa * pl.factor(t_s));
+  for (const PressureLoadT<T>& pl : model.pressure_loads) {
+    const T p = pl.pressure_Pa * pl.factor(t_s);
     for (Eigen::Index t = 0; t < pl.triangles.rows(); ++t) {
       const Index a = pl.triangles(t, 0), b = pl.triangles(t, 1), c = pl.triangles(t, 2);
       Vec3<T> ga, gb, gc;
@@ -188,7 +191,7 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     const Vec3<T> d = Vec3<T>(x.col(l.element)) - q;
     const T len = Sqrt(d.squaredNorm());
     if (ValueOf(len) == 0.0) continue;
-    const Vec3<T> F = -l.k_N_per_m * (len - T(l.rest_length_m)) / len * d;
+    const Vec3<T> F = -l.k_N_per_m * (len - l.rest_length_m) / len * d;
     f.col(l.element) += F;
     for (int k = 0; k < 3; ++k) f.col(l.corners[k]) -= T(l.barycentric(k)) * F;
   }
