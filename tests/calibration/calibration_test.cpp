@@ -124,6 +124,14 @@ Json ZeroData(const std::string& dir, const std::vector<std::string>& columns, c
   return data;
 }
 
+// A variant of a scene, written in its directory (its mesh paths stay
+// relative) as `file`; returns its path.
+std::string WriteBeside(const std::string& scene_path, const std::string& file, const Json& scene) {
+  const std::string out = (fs::path(scene_path).parent_path() / file).string();
+  WriteText(out, scene.dump(1));
+  return out;
+}
+
 std::vector<double> Times(double t0, double t1, int n) {
   std::vector<double> t;
   for (int i = 0; i < n; ++i) t.push_back(t0 + (t1 - t0) * i / (n - 1));
@@ -238,9 +246,7 @@ const std::string& TrunkRestScene() {
     for (auto& l : scene["links"])
       for (const auto& ml : loaded.model.links)
         if (ml.name == "costal_R06_0" && l["name"] == ml.name) l["rest_length_m"] = ml.rest_length_m;
-    const std::string out = (fs::path(TrunkScene()).parent_path() / "scene_rest.json").string();
-    WriteText(out, scene.dump(1));
-    return out;
+    return WriteBeside(TrunkScene(), "scene_rest.json", scene);
   }();
   return path;
 }
@@ -276,8 +282,7 @@ TEST(Calibration, SphereLoadMagnitudesAndEventValuesHaveExactDerivatives) {
                             {"region", "sphere"},
                             {"pressure_Pa", 40},
                             {"events", {{0.0, 0.0}, {0.2, 1.0}}}});
-  for (auto& r : scene["regions"]) r["mesh"]["file"] = (fs::path(SphereScene()).parent_path() / "sphere.ply").string();
-  WriteText(dir + "/scene.json", scene.dump(1));
+  const std::string path = WriteBeside(SphereScene(), "sphere_loads.json", scene);
   const std::vector<double> t = Times(0.0, 0.25, 26);
   const Json data = ZeroData(dir, {"sphere.pressure_Pa", "pushed.x_m", "top.z_m"}, t, {1.0, 1e-4, 1e-4});
   const std::vector<Param> params = {
@@ -285,7 +290,7 @@ TEST(Calibration, SphereLoadMagnitudesAndEventValuesHaveExactDerivatives) {
       {"push_event", "/loads/name=push/events/2/1", "", 1, 0.2, 2},
       {"pressure", "/loads/name=outside/pressure_Pa", "", 40, 5, 100},
       {"pressure_event", "/loads/name=outside/events/1/1", "", 1, 0.2, 2}};
-  Calibration fit(Config(dir, ConfigJson(dir + "/scene.json", 0.25, params, data)));
+  Calibration fit(Config(dir, ConfigJson(path, 0.25, params, data)));
   ExpectExactMatchesCentral(&fit, {1.3, 0.8, 55, 1.2}, 1e-4);
 }
 
@@ -303,9 +308,7 @@ const std::string& MuscleSphereScene() {
                         {"activation",
                          {{"periodic",
                            {{"period_s", 0.3}, {"contraction_s", 0.1}, {"relaxation_s", 0.1}, {"start_s", 0.02}, {"peak", 0.9}}}}}};
-    const std::string out = (fs::path(SphereScene()).parent_path() / "muscle_sphere.json").string();
-    WriteText(out, scene.dump(1));
-    return out;
+    return WriteBeside(SphereScene(), "muscle_sphere.json", scene);
   }();
   return path;
 }
