@@ -151,6 +151,39 @@ int ModelBuilder::AddLayerRegion(const std::string& name, const Eigen::MatrixX3d
   return r;
 }
 
+void ModelBuilder::AddLungMechanics(const std::string& region, const LungMechanics<double>& lung,
+                                    const std::string& abdominal_compartment,
+                                    std::optional<double> rest_pleural_pressure_Pa) {
+  const std::string where = "lung '" + region + "': ";
+  const auto& cv = lung.curve_volume_m3;
+  const auto& cp = lung.curve_pressure_Pa;
+  if (cv.size() != cp.size()) throw ModelError(where + "the curve's volumes and pressures differ in number");
+  if (cv.empty()) {
+    if (!(lung.compliance_m3_per_Pa > 0) || !std::isfinite(lung.compliance_m3_per_Pa))
+      throw ModelError(where + "compliance_m3_per_Pa must be positive and finite");
+    if (rest_pleural_pressure_Pa && !std::isfinite(*rest_pleural_pressure_Pa))
+      throw ModelError(where + "rest_pleural_pressure_Pa must be finite");
+    if (!rest_pleural_pressure_Pa && (!(lung.relaxation_volume_m3 >= 0) || !std::isfinite(lung.relaxation_volume_m3)))
+      throw ModelError(where + "relaxation_volume_m3 must be >= 0 and finite");
+  } else {
+    if (cv.size() < 2) throw ModelError(where + "a recoil curve needs at least 2 points");
+    if (rest_pleural_pressure_Pa) throw ModelError(where + "a rest pleural pressure needs the linear law");
+    for (size_t k = 0; k < cv.size(); ++k) {
+      if (!std::isfinite(cv[k]) || !std::isfinite(cp[k])) throw ModelError(where + "the curve has a non-finite value");
+      if (k > 0 && !(cv[k] > cv[k - 1])) throw ModelError(where + "the curve's volumes must increase");
+      if (k > 0 && !(cp[k] > cp[k - 1]))
+        throw ModelError(where + "the curve's pressures must increase (a lung with a falling recoil is unstable)");
+    }
+  }
+  if (!(lung.resistance_Pa_s_per_m3 >= 0) || !std::isfinite(lung.resistance_Pa_s_per_m3))
+    throw ModelError(where + "resistance_Pa_s_per_m3 must be >= 0 and finite");
+  if (!std::isfinite(lung.balanced_pleural_pressure_Pa))
+    throw ModelError(where + "balanced_pleural_pressure_Pa must be finite");
+  for (const PendingLung& p : lungs_)
+    if (p.region == region) throw ModelError(where + "the region already has a lung law");
+  lungs_.push_back({region, abdominal_compartment, lung, rest_pleural_pressure_Pa});
+}
+
 void ModelBuilder::AddContact(const std::string& name, const std::string& a, const std::string& b,
                               double margin_m) {
   if (!(margin_m >= 0) || !std::isfinite(margin_m)) throw ModelError("contact '" + name + "': margin_m must be >= 0");
@@ -544,6 +577,38 @@ Model<double> ModelBuilder::Build() const {
     c.tolerance_m3 = pc.tolerance_relative * c.target_volume_m3;
     BuildContourIndex(c.triangles, &c.vertices, &c.corner_offset, &c.corner);
     m.compartments.push_back(std::move(c));
+  }
+  for (const PendingLung& pl : lungs_) {
+    const std::string where = "lung '" + pl.region + "': ";
+    LungMechanics<double> lung = pl.lung;
+    lung.name = pl.region;
+    lung.region = m.FindRegion(pl.region);
+    if (lung.region < 0) throw ModelError(where + "no such region");
+    const Region<double>& region = m.regions[lung.region];
+    if (!region.closed) throw ModelError(where + "the region must be a closed surface (its volume is the lung volume)");
+    if (region.kind == RegionKind::kRigid) throw ModelError(where + "a rigid region cannot change its volume");
+    for (size_t l = 0; l < m.layers.size(); ++l)
+      if (m.layers[l].region == lung.region) lung.layer = static_cast<int>(l);
+    lung.nodes = region.elements;
+    std::map<Index, int32_t> local;
+    for (size_t j = 0; j < lung.nodes.size(); ++j) local[lung.nodes[j]] = static_cast<int32_t>(j);
+    lung.faces.resize(region.triangles.rows(), 3);
+    for (Eigen::Index f = 0; f < region.triangles.rows(); ++f)
+      for (int k = 0; k < 3; ++k) lung.faces(f, k) = local.at(region.triangles(f, k));
+    if (!pl.abdominal_compartment.empty()) {
+      for (size_t c = 0; c < m.compartments.size(); ++c)
+        if (m.compartments[c].name == pl.abdominal_compartment) lung.abdominal_compartment = static_cast<int>(c);
+      if (lung.abdominal_compartment < 0)
+        throw ModelError(where + "no compartment named '" + pl.abdominal_compartment + "'");
+    }
+    if (pl.rest_pleural_pressure_Pa) {
+      // P_pl = -(V - V0) / C_L at rest: V0 = V_rest + C_L P_pl,rest.
+      lung.relaxation_volume_m3 =
+          SurfaceVolume(m.x, region.triangles) + lung.compliance_m3_per_Pa * *pl.rest_pleural_pressure_Pa;
+      if (!(lung.relaxation_volume_m3 > 0))
+        throw ModelError(where + "rest_pleural_pressure_Pa gives a relaxation volume <= 0 (C_L P_pl too negative)");
+    }
+    m.lungs.push_back(std::move(lung));
   }
   return m;
 }

@@ -77,6 +77,17 @@ class ModelBuilder {
   int AddLayerRegion(const std::string& name, const Eigen::MatrixX3d& V, const MatrixX3i& F,
                      const std::vector<std::string>& followed, std::optional<double> offset_m = std::nullopt,
                      double mass_kg = 1e-3);
+  // Gives the closed region `region` (a layer, or an elastic or muscular
+  // region) a pressure-volume law (lung.h): lung.compliance_m3_per_Pa,
+  // resistance_Pa_s_per_m3, relaxation_volume_m3 or the curve; the rest of
+  // `lung` is filled in by Build. abdominal_compartment: the compartment
+  // whose pressure minus the pleural pressure is the transdiaphragmatic
+  // pressure ("" for none). rest_pleural_pressure_Pa given (linear law
+  // only): V0 = V_rest + C_L P_pl,rest instead of lung.relaxation_volume_m3,
+  // so that the lung at rest (Q = 0) has that pleural pressure.
+  void AddLungMechanics(const std::string& region, const LungMechanics<double>& lung,
+                        const std::string& abdominal_compartment = "",
+                        std::optional<double> rest_pleural_pressure_Pa = std::nullopt);
   // Non-penetration: no element of region_a may enter region_b's closed
   // surface (kept margin_m outside it).
   void AddContact(const std::string& name, const std::string& region_a, const std::string& region_b,
@@ -130,6 +141,12 @@ class ModelBuilder {
     std::vector<std::string> followed;
     std::optional<double> offset_m;
   };
+  struct PendingLung {
+    std::string region, abdominal_compartment;
+    LungMechanics<double> lung;
+    std::optional<double> rest_pleural_pressure_Pa;
+  };
+  std::vector<PendingLung> lungs_;
   struct PendingContact {
     std::string name, a, b;
     double margin_m;

@@ -13,6 +13,7 @@
 
 #include "respira/sim/contact.h"
 #include "respira/sim/layer.h"
+#include "respira/sim/lung.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/rigid.h"
 #include "respira/sim/time_function.h"
@@ -163,6 +164,10 @@ struct Model {
     LayerBinding binding;
   };
   std::vector<Layer> layers;
+
+  // ---- lungs with their own pressure (lung.h): a closed region, usually a
+  // layer, whose pleural pressure acts on what it follows
+  std::vector<LungMechanics<T>> lungs;
 
   // ---- non-penetration: `elements` may not enter the closed `surface`
   struct Contact {

@@ -142,7 +142,11 @@ class Simulator {
   // compartment of the same name; rigid ones only with
   // options.monitor_rigid_volumes, their volume being constant),
   // "<r>.kinetic_energy_J", "<r>.centroid_{x,y,z}_m"; per compartment
-  // "<c>.volume_m3", "<c>.pressure_Pa", "<c>.residual_m3"; per tracked element
+  // "<c>.volume_m3", "<c>.pressure_Pa", "<c>.residual_m3"; per lung (lung.h)
+  // "<l>.volume_m3", "<l>.flow_m3_per_s", "<l>.alveolar_pressure_Pa",
+  // "<l>.pleural_pressure_Pa" and, with an abdominal compartment,
+  // "<l>.transdiaphragmatic_pressure_Pa" (its pressure minus P_pl; the lung
+  // region itself then has no volume column of its own); per tracked element
   // "<t>.{x,y,z}_m"; per joint "<j>.angle_rad" (JointAngle).
   const std::vector<std::string>& MonitorColumns() const { return columns_; }
   std::vector<double> SampleMonitors() const;
@@ -157,6 +161,14 @@ class Simulator {
   T RegionVolume(int region) const;       // m^3 (closed regions)
   T CompartmentVolume(int compartment) const;
   T KineticEnergy(int region) const;      // J
+  // Lung `lung` (Model::lungs) now: its volume, the flow (backward
+  // difference over the last step), alveolar and pleural pressures (lung.h).
+  LungState<T> LungStateNow(int lung) const;
+  // The mobility mu = G^T M^-1 G of lung `lung`'s volume (m^4/kg; lung.h)
+  // and the explicit time-step limit of its law, min(2 sqrt(C_L / mu),
+  // 2 / (R mu)) in s (0: none); *which names the smaller.
+  double LungMobility(int lung) const;
+  double LungTimeStepLimit(int lung, std::string* which = nullptr) const;
   // Estimates the explicit critical time step (s) of the current state, with
   // the muscles at their peak activation (header comment). 0 if no stiffness.
   double EstimateCriticalTimeStep(int iterations = 40) const;

@@ -102,6 +102,22 @@ Model<U> CastModel(const Model<double>& m) {
   }
   out.joints = m.joints;
   for (const auto& l : m.layers) out.layers.push_back({l.region, l.nodes, l.binding});
+  for (const auto& l : m.lungs) {
+    LungMechanics<U> q;
+    q.name = l.name;
+    q.region = l.region;
+    q.layer = l.layer;
+    q.nodes = l.nodes;
+    q.faces = l.faces;
+    q.compliance_m3_per_Pa = U(l.compliance_m3_per_Pa);
+    q.resistance_Pa_s_per_m3 = U(l.resistance_Pa_s_per_m3);
+    q.relaxation_volume_m3 = U(l.relaxation_volume_m3);
+    q.curve_volume_m3 = l.curve_volume_m3;
+    q.curve_pressure_Pa = l.curve_pressure_Pa;
+    q.abdominal_compartment = l.abdominal_compartment;
+    q.balanced_pleural_pressure_Pa = l.balanced_pleural_pressure_Pa;
+    out.lungs.push_back(std::move(q));
+  }
   for (const auto& c : m.contacts) out.contacts.push_back({c.name, c.elements, c.surface, c.margin_m});
   for (const auto& mc : m.muscles) out.muscles.push_back(CastMuscleContraction<U>(mc));
   out.imposed_displacements = m.imposed_displacements;

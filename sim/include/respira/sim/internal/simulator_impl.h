@@ -101,6 +101,20 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
       }
   }
   ws_.residual_m3.assign(model_->compartments.size(), 0.0);
+  {
+    const size_t nl = model_->lungs.size();
+    ws_.lung_time_step_s = options_.time_step_s;
+    ws_.lung_previous_volume_m3.assign(nl, T(0));
+    ws_.lung_has_previous.assign(nl, 0);
+    ws_.lung_state.resize(nl);
+    ws_.lung_gradient.resize(nl);
+    for (const LungMechanics<T>& lung : model_->lungs) {
+      if (lung.layer >= 0 && model_->layers.at(lung.layer).binding.nodes != lung.nodes)
+        throw std::invalid_argument("Model: lung '" + lung.name + "': its nodes are not those of its layer");
+      if (lung.abdominal_compartment >= static_cast<int>(model_->compartments.size()))
+        throw std::invalid_argument("Model: lung '" + lung.name + "': no such abdominal compartment");
+    }
+  }
   ws_.memory_self.resize(model_->regions.size());
   ws_.memory_ring.resize(model_->regions.size());
   ws_.memory_order.resize(model_->regions.size());
@@ -127,6 +141,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     const Region<T>& region = model_->regions[r];
     bool has_compartment = false;
     for (const auto& c : model_->compartments) has_compartment |= (c.name == region.name);
+    for (const auto& l : model_->lungs) has_compartment |= (l.name == region.name);  // its own volume column
     bool rigid = false;  // a rigid body's volume is constant: only on request
     for (const RigidBody<T>& b : model_->rigid_bodies) rigid |= (b.region == static_cast<int>(r));
     monitor_region_volume_[r] = region.closed && !has_compartment && (!rigid || options_.monitor_rigid_volumes);
@@ -144,6 +159,11 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     columns_.push_back(c.name + ".volume_m3");
     columns_.push_back(c.name + ".pressure_Pa");
     columns_.push_back(c.name + ".residual_m3");
+  }
+  for (const LungMechanics<T>& l : model_->lungs) {
+    for (const char* c : {".volume_m3", ".flow_m3_per_s", ".alveolar_pressure_Pa", ".pleural_pressure_Pa"})
+      columns_.push_back(l.name + c);
+    if (l.abdominal_compartment >= 0) columns_.push_back(l.name + ".transdiaphragmatic_pressure_Pa");
   }
   for (const TrackedElement& t : model_->tracked) {
     columns_.push_back(t.name + ".x_m");
@@ -196,6 +216,15 @@ void Simulator<T>::MakeNodeLists() {
   }
   for (const auto& layer : model_->layers)
     for (Index e : layer.binding.followed_vertices) read.at(e) = 1;
+  // A lung's volume is read at every step (so a lung layer is placed every
+  // step); its pleural forces land on what it follows, or on its own nodes.
+  for (const LungMechanics<T>& lung : model_->lungs) {
+    for (Index e : lung.nodes) read.at(e) = 1;
+    if (lung.layer < 0)
+      for (Index e : lung.nodes) both(e);
+    else
+      for (Index e : model_->layers[lung.layer].binding.followed_vertices) both(e);
+  }
   ws_.integrated.clear();
   ws_.placed.clear();
   ws_.force_elements.clear();
@@ -277,6 +306,11 @@ bool Simulator<T>::Step(bool sampled) {
     RestoreStart();
     failure_ = TerminationType::kUnstable;
     return false;
+  }
+  // The lung volumes at the start of this step: the flow's backward difference.
+  for (size_t k = 0; k < model_->lungs.size(); ++k) {
+    ws_.lung_previous_volume_m3[k] = ws_.lung_state[k].volume_m3;
+    ws_.lung_has_previous[k] = 1;
   }
   ++steps_;
   time_s_ = options_.time_step_s * static_cast<double>(steps_);  // no drift from summing dt
@@ -460,6 +494,20 @@ SimulationSummary Simulator<T>::Run(const std::function<bool(const Simulator&)>&
       summary.warnings.push_back(s.str());
     }
   }
+  // The lungs' pressure-volume law acts along one mode that the estimate
+  // above does not see (lung layer nodes are not perturbed): its own limits.
+  for (size_t k = 0; options_.guard.estimate_critical_time_step && k < model_->lungs.size(); ++k) {
+    std::string which;
+    const double limit = LungTimeStepLimit(static_cast<int>(k), &which);
+    if (limit > 0 && options_.time_step_s > limit) {
+      std::ostringstream s;
+      s << "time_step_s = " << options_.time_step_s << " exceeds the explicit limit of lung '"
+        << model_->lungs[k].name << "', about " << limit << " s (" << which << "); the run may diverge";
+      summary.warnings.push_back(s.str());
+    }
+    if (limit > 0 && (summary.critical_time_step_s == 0.0 || limit < summary.critical_time_step_s))
+      summary.critical_time_step_s = limit;
+  }
   const int64_t total = static_cast<int64_t>(std::llround(options_.duration_s / options_.time_step_s));
   bool keep_going = observer ? observer(*this) : true;
   double wall = 0.0;
@@ -559,10 +607,90 @@ std::vector<double> Simulator<T>::SampleMonitors() const {
     out.push_back(ValueOf(ws_.pressure_Pa[c]));
     out.push_back(v - ValueOf(model_->compartments[c].target_volume_m3));
   }
+  for (size_t k = 0; k < model_->lungs.size(); ++k) {
+    const LungState<T> s = LungStateNow(static_cast<int>(k));
+    out.insert(out.end(), {ValueOf(s.volume_m3), ValueOf(s.flow_m3_per_s), ValueOf(s.alveolar_pressure_Pa),
+                           ValueOf(s.pleural_pressure_Pa)});
+    const int c = model_->lungs[k].abdominal_compartment;
+    if (c >= 0) out.push_back(ValueOf(ws_.pressure_Pa[c]) - ValueOf(s.pleural_pressure_Pa));
+  }
   for (const TrackedElement& t : model_->tracked)
     for (int k = 0; k < 3; ++k) out.push_back(ValueOf(model_->x(k, t.element)));
   for (size_t j = 0; j < model_->joints.size(); ++j) out.push_back(JointAngle(static_cast<int>(j)));
   return out;
+}
+
+template <typename T>
+LungState<T> Simulator<T>::LungStateNow(int lung) const {
+  const LungMechanics<T>& l = model_->lungs.at(lung);
+  Matrix3X<T> gradient;
+  const T volume = LungVolumeAndGradient(model_->x, l, &gradient);
+  const T flow = ws_.lung_has_previous[lung]
+                     ? LungFlowM3PerS(volume, ws_.lung_previous_volume_m3[lung], options_.time_step_s)
+                     : T(0);
+  return LungStateFrom(l, volume, flow);
+}
+
+template <typename T>
+double Simulator<T>::LungMobility(int lung) const {
+  // G: the pleural force per pascal on every element (AddPleuralForces with
+  // P_pl = 1), then sum_e |G_e|^2 / m_e over the integrated elements and,
+  // for each free rigid body, |G_b|^2 / M_b + t^T I^-1 t with G_b the sum and
+  // t the torque of G over its elements about its centre.
+  const LungMechanics<T>& l = model_->lungs.at(lung);
+  const int n = model_->num_elements();
+  Matrix3X<T> gradient;
+  LungVolumeAndGradient(model_->x, l, &gradient);
+  Matrix3X<T> G = Matrix3X<T>::Zero(3, n);
+  AddPleuralForces(l, l.layer >= 0 ? &model_->layers[l.layer].binding : nullptr, gradient, T(1), &G);
+  double mu = 0.0;
+  for (int e = 0; e < n; ++e)
+    if (!ws_.pinned[e]) {
+      const double g2 = ValueOf(G.col(e).squaredNorm());
+      if (g2 > 0) mu += g2 / ValueOf(model_->mass_kg[e]);
+    }
+  for (const RigidBody<T>& b : model_->rigid_bodies) {
+    if (!b.movable()) continue;
+    Eigen::Vector3d f = Eigen::Vector3d::Zero(), t = Eigen::Vector3d::Zero();
+    Eigen::Vector3d c;
+    for (int k = 0; k < 3; ++k) c(k) = ValueOf(b.centre_m(k));
+    for (Index e : b.elements) {
+      Eigen::Vector3d g, x;
+      for (int k = 0; k < 3; ++k) g(k) = ValueOf(G(k, e)), x(k) = ValueOf(model_->x(k, e));
+      f += g;
+      t += (x - c).cross(g);
+    }
+    Eigen::Matrix3d I;
+    const auto Iw = b.InertiaWorld();
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) I(r, k) = ValueOf(Iw(r, k));
+    mu += f.squaredNorm() / ValueOf(b.mass_kg) + t.dot(I.ldlt().solve(t));
+  }
+  return mu;
+}
+
+template <typename T>
+double Simulator<T>::LungTimeStepLimit(int lung, std::string* which) const {
+  const LungMechanics<T>& l = model_->lungs.at(lung);
+  const double mu = LungMobility(lung);
+  if (!(mu > 0)) return 0.0;
+  // The recoil's stiffness G G^T / C_L along the volume mode (C_L: the
+  // compliance at the current volume for a curve).
+  double compliance = ValueOf(l.compliance_m3_per_Pa);
+  if (!l.curve_volume_m3.empty()) {
+    const double v = ValueOf(SurfaceVolume(model_->x, model_->regions[l.region].triangles)), h = 1e-9;
+    const double slope = (ValueOf(LungRecoilPressurePa(l, T(v + h))) - ValueOf(LungRecoilPressurePa(l, T(v - h)))) / (2 * h);
+    compliance = slope > 0 ? 1.0 / slope : 0.0;
+  }
+  const double stiffness_limit = compliance > 0 ? 2.0 * std::sqrt(compliance / mu) : 0.0;
+  const double R = ValueOf(l.resistance_Pa_s_per_m3);
+  const double damping_limit = R > 0 ? 2.0 / (R * mu) : 0.0;
+  double limit = 0.0;
+  if (stiffness_limit > 0) limit = stiffness_limit;
+  if (damping_limit > 0 && (limit == 0.0 || damping_limit < limit)) limit = damping_limit;
+  if (which) *which = limit == damping_limit ? "2 / (R mu), the airway resistance as an explicit damper"
+                                             : "2 sqrt(C_L / mu), the lung recoil";
+  return limit;
 }
 
 template <typename T>

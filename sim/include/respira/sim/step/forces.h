@@ -128,6 +128,26 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
   });
 }
 
+// The pleural forces of every lung (lung.h) at positions x, with the flow
+// from the volume at the start of the last completed step; records the state
+// applied in ws->lung_state.
+template <typename T>
+void AddLungForces(const Model<T>& model, const Matrix3X<T>& x, StepWorkspace<T>* ws) {
+  for (size_t k = 0; k < model.lungs.size(); ++k) {
+    const LungMechanics<T>& lung = model.lungs[k];
+    if (ws->lung_gradient.size() < model.lungs.size()) {
+      ws->lung_gradient.resize(model.lungs.size());
+      ws->lung_state.resize(model.lungs.size());
+    }
+    const T volume = LungVolumeAndGradient(x, lung, &ws->lung_gradient[k]);
+    const bool previous = k < ws->lung_has_previous.size() && ws->lung_has_previous[k];
+    const T flow = previous ? LungFlowM3PerS(volume, ws->lung_previous_volume_m3[k], ws->lung_time_step_s) : T(0);
+    ws->lung_state[k] = LungStateFrom(lung, volume, flow);
+    AddPleuralForces(lung, lung.layer >= 0 ? &model.layers[lung.layer].binding : nullptr, ws->lung_gradient[k],
+                     ws->lung_state[k].pleural_pressure_Pa - T(lung.balanced_pleural_pressure_Pa), &ws->force);
+  }
+}
+
 // All forces at time t_s on positions x and velocities v_est (the velocity
 // estimate the integrator supplies for velocity-dependent forces).
 template <typename T>
@@ -202,6 +222,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
     AddShapeMemoryForces(region, x, par, &ws->memory_self[r], &ws->memory_ring[r], &f,
                          r < ws->memory_order.size() ? &ws->memory_order[r] : nullptr);
   }
+  // Lungs with their own pressure: the pleural pressure on what they follow.
+  AddLungForces(model, x, ws);
 }
 
 }  // namespace respira::sim

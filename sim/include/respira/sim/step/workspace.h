@@ -107,6 +107,14 @@ struct StepWorkspace {
   bool full_step = true;  // this step runs every pass over all elements (the first one)
   bool sampled = true;    // the caller reads the state after this step
   std::vector<uint8_t> layer_lazy, layer_fresh, layer_placed_now;
+  // Lungs (lung.h), per lung: the volume at the start of the last completed
+  // step (lung_has_previous 0 before the first), for the backward-difference
+  // flow; the state the last force pass applied; grad V per lung node.
+  double lung_time_step_s = 0.0;
+  std::vector<T> lung_previous_volume_m3;
+  std::vector<uint8_t> lung_has_previous;
+  std::vector<LungState<T>> lung_state;
+  std::vector<Matrix3X<T>> lung_gradient;
   // Shortest rest edge incident to each element (m), for the stability guard.
   std::vector<double> shortest_edge_m;
   // Region of each element (first one), for messages.
