@@ -338,6 +338,14 @@ void Calibration::Impl::PlanData() {
         q.index = static_cast<int>(c);
         found = true;
       }
+    for (size_t l = 0; l < initial.lungs.size() && !found; ++l) {
+      if (initial.lungs[l].name != who) continue;
+      const char* lung_columns[] = {"volume_m3", "flow_m3_per_s", "alveolar_pressure_Pa", "pleural_pressure_Pa",
+                                    "transdiaphragmatic_pressure_Pa"};
+      for (int k = 0; k < 5 && !found; ++k)
+        if (what == lung_columns[k]) q.kind = Quantity::Kind::kLung, q.index = static_cast<int>(l), q.axis = k,
+                                     found = true;
+    }
     for (size_t r = 0; r < initial.regions.size() && !found; ++r)
       if (initial.regions[r].name == who) {
         q.index = static_cast<int>(r);
@@ -362,7 +370,7 @@ void Calibration::Impl::PlanData() {
       throw IoError(config.source, field,
                     "monitor column \"" + column +
                         "\" cannot be fitted (supported: volumes, "
-                        "pressures, centroids, kinetic energies, tracked positions)");
+                        "pressures, centroids, kinetic energies, tracked positions, lung flow and pressures)");
     plan.quantities.push_back(q);
     return static_cast<int>(plan.quantities.size()) - 1;
   };

@@ -28,6 +28,7 @@ struct Quantity {
     kTracked,
     kElement,       // x(axis, index): a vertex of a surface item's region
     kSurfacePoint,  // sum_k weights_k x(axis, corners_k): a placed marker's model point
+    kLung,          // lung index: axis 0 volume, 1 flow, 2 alveolar, 3 pleural, 4 transdiaphragmatic pressure
   };
   Kind kind = Kind::kCompartmentVolume;
   int index = 0;
@@ -118,6 +119,16 @@ T Evaluate(const Quantity& q, const sim::Simulator<T>& s) {
     case Quantity::Kind::kSurfacePoint:
       return T(q.weights(0)) * m.x(q.axis, q.corners[0]) + T(q.weights(1)) * m.x(q.axis, q.corners[1]) +
              T(q.weights(2)) * m.x(q.axis, q.corners[2]);
+    case Quantity::Kind::kLung: {
+      const sim::LungState<T> l = s.LungStateNow(q.index);
+      switch (q.axis) {
+        case 0: return l.volume_m3;
+        case 1: return l.flow_m3_per_s;
+        case 2: return l.alveolar_pressure_Pa;
+        case 3: return l.pleural_pressure_Pa;
+        default: return s.CompartmentPressures()[m.lungs[q.index].abdominal_compartment] - l.pleural_pressure_Pa;
+      }
+    }
     case Quantity::Kind::kTracked:
       break;
   }

@@ -15,6 +15,9 @@ std::vector<FieldRef> AllFields(const sim::Model<double>& m) {
     for (int k = 0; k < 9; ++k) f.push_back({FieldKind::kRigidInertia, int(i), k});
   }
   for (int k = 0; k < 3; ++k) f.push_back({FieldKind::kGravity, 0, k});
+  for (size_t i = 0; i < m.lungs.size(); ++i)
+    for (FieldKind k : {FieldKind::kLungCompliance, FieldKind::kLungResistance, FieldKind::kLungRelaxationVolume})
+      f.push_back({k, int(i), 0});
   return f;
 }
 
@@ -39,6 +42,12 @@ std::string FieldLabel(const sim::Model<double>& m, const FieldRef& f) {
       return "inertia of rigid body '" + m.rigid_bodies[f.index].name + "'";
     case FieldKind::kGravity:
       return "gravity_m_per_s2";
+    case FieldKind::kLungCompliance:
+      return "compliance_m3_per_Pa of lung '" + m.lungs[f.index].name + "'";
+    case FieldKind::kLungResistance:
+      return "resistance_Pa_s_per_m3 of lung '" + m.lungs[f.index].name + "'";
+    case FieldKind::kLungRelaxationVolume:
+      return "relaxation_volume_m3 of lung '" + m.lungs[f.index].name + "'";
   }
   return "?";
 }
@@ -87,6 +96,14 @@ std::vector<std::pair<std::string, std::vector<double>>> Fingerprint(const sim::
     for (const auto& c : m.compartments) v.insert(v.end(), {c.target_volume_m3, c.tolerance_m3});
     for (const auto& l : m.layers) v.insert(v.end(), l.binding.offset_m.begin(), l.binding.offset_m.end());
     for (const auto& c : m.contacts) v.push_back(c.margin_m);
+  }
+  {
+    auto& v = group("a lung's recoil curve or balanced pleural pressure");
+    for (const auto& l : m.lungs) {
+      v.insert(v.end(), l.curve_volume_m3.begin(), l.curve_volume_m3.end());
+      v.insert(v.end(), l.curve_pressure_Pa.begin(), l.curve_pressure_Pa.end());
+      v.push_back(l.balanced_pleural_pressure_Pa);
+    }
   }
   {
     auto& v = group("a muscle's fibres or activation (rest lengths, max_contraction, timing, peak)");

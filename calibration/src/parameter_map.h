@@ -25,6 +25,9 @@ enum class FieldKind {
   kRigidMass,     // rigid_bodies[index].mass_kg
   kRigidInertia,  // rigid_bodies[index].inertia_body_kg_m2(sub / 3, sub % 3)
   kGravity,       // gravity_m_per_s2(sub)
+  kLungCompliance,       // lungs[index].compliance_m3_per_Pa
+  kLungResistance,       // lungs[index].resistance_Pa_s_per_m3
+  kLungRelaxationVolume, // lungs[index].relaxation_volume_m3 (moves with C_L under rest_pleural_pressure_Pa)
 };
 
 struct FieldRef {
@@ -52,6 +55,12 @@ T& Field(sim::Model<T>& m, const FieldRef& f) {
       return m.rigid_bodies[f.index].mass_kg;
     case FieldKind::kRigidInertia:
       return m.rigid_bodies[f.index].inertia_body_kg_m2(f.sub / 3, f.sub % 3);
+    case FieldKind::kLungCompliance:
+      return m.lungs[f.index].compliance_m3_per_Pa;
+    case FieldKind::kLungResistance:
+      return m.lungs[f.index].resistance_Pa_s_per_m3;
+    case FieldKind::kLungRelaxationVolume:
+      return m.lungs[f.index].relaxation_volume_m3;
     case FieldKind::kGravity:
       break;
   }

@@ -64,8 +64,13 @@ bool TrunkOptions::IsValid(std::string* error) const {
                                         {"width_m", width_m},
                                         {"depth_m", depth_m},
                                         {"mean_edge_m", mean_edge_m},
-                                        {"damping_time_s", damping_time_s}})
+                                        {"damping_time_s", damping_time_s},
+              {"lung_compliance_m3_per_Pa", lung_compliance_m3_per_Pa}})
           Require(v > 0 && std::isfinite(v), option, "must be positive and finite");
+        Require(lung_resistance_Pa_s_per_m3 >= 0 && std::isfinite(lung_resistance_Pa_s_per_m3),
+                "lung_resistance_Pa_s_per_m3", "must be >= 0 and finite");
+        Require(lung_rest_pleural_pressure_Pa <= 0 && std::isfinite(lung_rest_pleural_pressure_Pa),
+                "lung_rest_pleural_pressure_Pa", "must be <= 0 and finite (the pleural space is below atmospheric)");
         Require(duration_s >= 0 && std::isfinite(duration_s), "duration_s", "must be >= 0 and finite");
         Require(time_step_s >= 0 && std::isfinite(time_step_s), "time_step_s", "must be >= 0 (0: automatic)");
         for (const auto& [option, k] :
@@ -359,6 +364,10 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
          "(lungs.volume_m3 is the lung volume) and skin. Posture "
       << PostureName(a.posture) << ". Tracked: apex (dome apex), abdomen_front, rib_end (anterior end of "
       << rib_region[2 * mid] << "), lowest_rib_end, sternum.";
+  if (a.lung_mechanics)
+    description << " Lung mechanics (lung_mechanics): P_pl = -R Q - (V - V0) / C_L on the lung layer, passed to "
+                   "the ribs, the diaphragm and the mediastinum, which are pre-stressed against the rest pleural "
+                   "pressure.";
   Json s = SceneHeader(description.str(), a.duration_s, GravityOf(a.posture), true);
   s["regions"] = regions;
   s["compartments"] = Json::array({Compartment("abdomen_compartment", {"diaphragm", "abdomen"})});
@@ -367,6 +376,13 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   s["joints"] = joints;
   s["links"] = links;
   s["monitors"] = O{{"track", track}};
+  if (a.lung_mechanics)
+    s["lung_mechanics"] = Json::array({O{{"region", "lungs"},
+                                         {"compliance_m3_per_Pa", a.lung_compliance_m3_per_Pa},
+                                         {"rest_pleural_pressure_Pa", a.lung_rest_pleural_pressure_Pa},
+                                         {"balanced_pleural_pressure_Pa", a.lung_rest_pleural_pressure_Pa},
+                                         {"resistance_Pa_s_per_m3", a.lung_resistance_Pa_s_per_m3},
+                                         {"abdominal_compartment", "abdomen_compartment"}}});
   // Time step: 1 ms (stable with the defaults at 10 and 20 mm: the ring
   // meshes have no short edges), or the critical step at rest if that is
   // smaller (twice StableTimeStep, which lumps the stiff costal links onto

@@ -165,4 +165,42 @@ TEST_F(TrunkPhantomCli, SlowCycleLoopAreaGrowsWithViscosity) {
   EXPECT_GT(area[2], 1.5 * area[1]) << area[1] << " " << area[2];
 }
 
+// Issue 12 item 3: the trunk with --lung-mechanics (20 mm mesh, one 4 s
+// breath) runs stably; the pleural pressure starts at the rest value
+// (-5 cmH2O), falls on inspiration (more negative) by a swing of the order
+// of the textbook 2.5-5 cmH2O and comes back; the flow is positive while the
+// lungs fill; the transdiaphragmatic pressure rises with the contraction.
+// Measured values: docs/PHYSIOLOGY.md.
+TEST_F(TrunkPhantomCli, LungMechanicsGiveANegativePleuralPressureThatSwingsOnInspiration) {
+  std::string out;
+  ASSERT_EQ(RunRespira("phantom trunk --lung-mechanics --mean-edge-m 0.02 --out '" + dir_ + "'", &out), 0) << out;
+  ASSERT_EQ(RunRespira("simulate '" + dir_ + "/scene.json' --out '" + dir_ + "/run'", &out), 0) << out;
+  std::ifstream sin(dir_ + "/run/summary.json");
+  const Json summary = Json::parse(sin);
+  EXPECT_EQ(summary["termination_type"], "completed");
+  const Csv csv = ReadCsv(dir_ + "/run/monitors.csv");
+  const std::vector<double> t = csv.Column("time_s"), V = csv.Column("lungs.volume_m3"),
+                            ppl = csv.Column("lungs.pleural_pressure_Pa"), q = csv.Column("lungs.flow_m3_per_s"),
+                            palv = csv.Column("lungs.alveolar_pressure_Pa"),
+                            pdi = csv.Column("lungs.transdiaphragmatic_pressure_Pa");
+  ASSERT_GT(t.size(), 100u);
+  EXPECT_NEAR(t.back(), 4.0, 1e-9);
+  const double cmH2O = 98.0665;
+  EXPECT_NEAR(ppl[0], -5 * cmH2O, 1e-6);
+  const size_t i_max = std::max_element(V.begin(), V.end()) - V.begin();
+  const double tidal = V[i_max] - V[0];
+  EXPECT_GT(tidal, 0.1e-3);
+  const double most_negative = *std::min_element(ppl.begin(), ppl.end());
+  const double swing = ppl[0] - most_negative;
+  EXPECT_GT(swing, 0.5 * cmH2O);  // inspiration makes it more negative
+  EXPECT_LT(swing, 15 * cmH2O);   // of the order of quiet breathing's 2.5-5 cmH2O
+  for (double p : ppl) EXPECT_LT(p, 0.0);  // never above atmospheric in quiet breathing
+  EXPECT_LT(std::abs(ppl.back() - ppl[0]), 0.3 * swing);  // back at the end of the breath
+  // Filling: positive flow before the volume peak, alveolar pressure below the mouth's.
+  const size_t i_fill = i_max / 2;
+  EXPECT_GT(q[i_fill], 0.0);
+  EXPECT_LT(palv[i_fill], 0.0);
+  EXPECT_GT(*std::max_element(pdi.begin(), pdi.end()), pdi[0] + 0.5 * cmH2O);
+}
+
 }  // namespace

@@ -72,6 +72,18 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--damping-time-s", a->o.damping_time_s,
                   "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
+  cmd->add_flag("--lung-mechanics", a->o.lung_mechanics,
+               "Give the lungs their own pressure: P_pl = -R Q - (V - V0) / C_L on the ribs and the diaphragm "
+               "(off by default)");
+  cmd->add_option("--lung-compliance-m3-per-Pa", a->o.lung_compliance_m3_per_Pa,
+                  "Lung compliance C_L with --lung-mechanics (m^3/Pa; default 0.2 L/cmH2O)")
+      ->capture_default_str();
+  cmd->add_option("--lung-resistance-Pa-s-per-m3", a->o.lung_resistance_Pa_s_per_m3,
+                  "Airway resistance R with --lung-mechanics (Pa s/m^3; default 2 cmH2O/(L/s))")
+      ->capture_default_str();
+  cmd->add_option("--lung-rest-pleural-pressure-Pa", a->o.lung_rest_pleural_pressure_Pa,
+                  "Pleural pressure at rest with --lung-mechanics; sets V0 (Pa; default -5 cmH2O)")
+      ->capture_default_str();
   cmd->add_option("--time-step-s", a->o.time_step_s,
                   "Time step (s); default (0): 1 ms, or the critical time step at rest if that is smaller")
       ->capture_default_str();

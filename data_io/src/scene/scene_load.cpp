@@ -73,7 +73,7 @@ class SceneParser {
   Scene Parse(const Json& root_json) {
     const Node root(root_json, "", &file_);
     root.Keys({"format", "version", "description", "simulation", "environment", "regions", "compartments",
-               "loads", "constraints", "joints", "links", "contacts", "monitors", "output"});
+               "loads", "constraints", "joints", "links", "contacts", "lung_mechanics", "monitors", "output"});
     const Node format = root.Required("format");
     if (format.String() != "respira-scene")
       format.Fail("expected \"respira-scene\", got \"" + format.String() + "\"");
@@ -94,6 +94,7 @@ class SceneParser {
     if (auto j = root.Optional("joints")) ParseJoints(*j);
     if (auto l = root.Optional("links")) ParseLinks(*l);
     if (auto c = root.Optional("contacts")) ParseContacts(*c);
+    if (auto l = root.Optional("lung_mechanics")) ParseLungMechanics(*l);
     if (auto m = root.Optional("monitors")) ParseMonitors(*m, &scene.options);
     if (auto o = root.Optional("output")) {
       o->Keys({"directory", "frame_point_precision"});
@@ -699,6 +700,58 @@ class SceneParser {
     }
   }
 
+  // ---- lungs with their own pressure (sim/include/respira/sim/lung.h)
+
+  void ParseLungMechanics(const Node& n) {
+    const size_t count = n.ArraySize();
+    for (size_t i = 0; i < count; ++i) {
+      const Node l = n.At(i);
+      l.Keys({"region", "compliance_m3_per_Pa", "relaxation_volume_m3", "rest_pleural_pressure_Pa", "recoil_curve",
+              "resistance_Pa_s_per_m3", "abdominal_compartment", "balanced_pleural_pressure_Pa"});
+      const Node rn = l.Required("region");
+      const RegionEntry& region = regions_[RegionIndex(rn)];
+      if (!region.closed) rn.Fail("a lung needs a closed surface; region \"" + region.name + "\" is not closed");
+      if (region.kind == sim::RegionKind::kRigid) rn.Fail("a lung cannot be a rigid region");
+      lung_ptr_[region.name] = l.pointer();
+      sim::LungMechanics<double> lung;
+      std::optional<double> rest_pleural;
+      if (auto c = l.Optional("recoil_curve")) {
+        for (const char* key : {"compliance_m3_per_Pa", "relaxation_volume_m3", "rest_pleural_pressure_Pa"})
+          if (l.Has(key)) l.Child(key).Fail(std::string("not allowed with recoil_curve (the curve is the recoil law)"));
+        const size_t points = c->ArraySize();
+        if (points < 2) c->Fail("expected at least 2 points [volume_m3, transpulmonary_pressure_Pa]");
+        for (size_t k = 0; k < points; ++k) {
+          const Node pt = c->At(k);
+          if (pt.ArraySize() != 2) pt.Fail("expected [volume_m3, transpulmonary_pressure_Pa]");
+          const double v = pt.At(0).Positive(), p = pt.At(1).Number();
+          if (k > 0 && !(v > lung.curve_volume_m3.back())) pt.At(0).Fail("volumes must increase");
+          if (k > 0 && !(p > lung.curve_pressure_Pa.back()))
+            pt.At(1).Fail("pressures must increase with volume (a falling recoil is unstable)");
+          lung.curve_volume_m3.push_back(v);
+          lung.curve_pressure_Pa.push_back(p);
+        }
+      } else {
+        lung.compliance_m3_per_Pa = l.Required("compliance_m3_per_Pa").Positive();
+        const bool v0 = l.Has("relaxation_volume_m3"), prest = l.Has("rest_pleural_pressure_Pa");
+        if (v0 == prest) l.Fail("exactly one of relaxation_volume_m3 and rest_pleural_pressure_Pa is required");
+        if (v0) lung.relaxation_volume_m3 = l.Child("relaxation_volume_m3").Positive();
+        if (prest) rest_pleural = l.Child("rest_pleural_pressure_Pa").Number();
+      }
+      lung.resistance_Pa_s_per_m3 = l.Required("resistance_Pa_s_per_m3").NonNegative();
+      if (auto b = l.Optional("balanced_pleural_pressure_Pa")) lung.balanced_pleural_pressure_Pa = b->Number();
+      std::string abdomen;
+      if (auto a = l.Optional("abdominal_compartment")) {
+        abdomen = a->String();
+        if (!compartment_ptr_.count(abdomen)) a->Fail("no compartment named \"" + abdomen + "\"");
+      }
+      try {
+        builder_.AddLungMechanics(region.name, lung, abdomen, rest_pleural);
+      } catch (const sim::ModelError& e) {
+        l.Fail(e.what());
+      }
+    }
+  }
+
   // ---- monitors
 
   void ParseMonitors(const Node& n, sim::SimulationOptions* options) {
@@ -758,7 +811,7 @@ class SceneParser {
     const std::pair<const char*, const std::map<std::string, std::string>*> maps[] = {
         {"compartment", &compartment_ptr_}, {"local force", &load_ptr_},      {"pressure load", &load_ptr_},
         {"imposed displacement", &constraint_ptr_}, {"tracked element", &tracked_ptr_},
-        {"joint", &joint_ptr_}, {"link", &link_ptr_}, {"contact", &contact_ptr_}};
+        {"joint", &joint_ptr_}, {"link", &link_ptr_}, {"contact", &contact_ptr_}, {"lung", &lung_ptr_}};
     for (const auto& [prefix, map] : maps)
       if (auto n = quoted(prefix)) {
         auto it = map->find(*n);
@@ -772,7 +825,7 @@ class SceneParser {
   sim::ModelBuilder builder_;
   std::vector<RegionEntry> regions_;
   std::map<std::string, std::string> compartment_ptr_, load_ptr_, constraint_ptr_, tracked_ptr_, joint_ptr_,
-      link_ptr_, contact_ptr_;
+      link_ptr_, contact_ptr_, lung_ptr_;
   // Names followed by layers, with the pointer of the reference.
   std::vector<std::pair<std::string, std::string>> pending_follows_;
 };

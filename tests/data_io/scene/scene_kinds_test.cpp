@@ -5,12 +5,14 @@
 // shipped complex_object.json example runs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include "respira/data_io/error.h"
 #include "respira/data_io/scene.h"
 #include "respira/sim/simulator.h"
+#include "respira/sim/volume.h"
 #include "scene_test_util.h"
 
 namespace respira::data_io {
@@ -294,6 +296,67 @@ TEST_F(SceneKindsTest, ErrorsNameThePointer) {
   j["regions"][0]["contraction"]["direction"] = {0.3, 0.7, 0.1};
   j["regions"][0]["contraction"]["min_abs_cos"] = 1.0;
   expect(j, "scene.json: /regions/0/contraction: muscle 'muscle': no mesh edge follows the contraction direction");
+}
+
+// Lungs with their own pressure (lung_mechanics): the keys land in the
+// model's lung law, V0 from a rest pleural pressure, monitors appear, and bad
+// values name their pointer.
+TEST_F(SceneKindsTest, LungMechanics) {
+  Json j = scene_;
+  j["lung_mechanics"] = Json::parse(R"([{"region": "skin", "compliance_m3_per_Pa": 2e-7,
+      "rest_pleural_pressure_Pa": -490, "balanced_pleural_pressure_Pa": -490,
+      "resistance_Pa_s_per_m3": 2e5, "abdominal_compartment": "body"}])");
+  const Scene scene = Parse(j);
+  ASSERT_EQ(scene.model.lungs.size(), 1u);
+  const sim::LungMechanics<double>& lung = scene.model.lungs[0];
+  EXPECT_EQ(lung.name, "skin");
+  EXPECT_EQ(lung.layer, 0);
+  EXPECT_EQ(lung.compliance_m3_per_Pa, 2e-7);
+  EXPECT_EQ(lung.resistance_Pa_s_per_m3, 2e5);
+  EXPECT_EQ(lung.balanced_pleural_pressure_Pa, -490.0);
+  EXPECT_EQ(lung.abdominal_compartment, 0);
+  const int skin = scene.model.FindRegion("skin");
+  const double v_rest = sim::SurfaceVolume(scene.model.x, scene.model.regions[skin].triangles);
+  EXPECT_NEAR(lung.relaxation_volume_m3, v_rest - 2e-7 * 490, 1e-15);
+  sim::Model<double> model = scene.model;
+  sim::Simulator<double> sim(&model, scene.options);
+  const auto& cols = sim.MonitorColumns();
+  for (const char* c : {"skin.volume_m3", "skin.flow_m3_per_s", "skin.alveolar_pressure_Pa", "skin.pleural_pressure_Pa",
+                        "skin.transdiaphragmatic_pressure_Pa"})
+    EXPECT_EQ(std::count(cols.begin(), cols.end(), c), 1) << c;
+  const std::vector<double> row = sim.SampleMonitors();
+  const size_t pl = std::find(cols.begin(), cols.end(), "skin.pleural_pressure_Pa") - cols.begin();
+  EXPECT_NEAR(row[pl], -490.0, 1e-9);
+  // A curve instead of C_L and V0.
+  j["lung_mechanics"][0] = Json::parse(R"({"region": "skin", "recoil_curve": [[5e-4, 0], [9e-4, 400], [2e-3, 3000]],
+      "resistance_Pa_s_per_m3": 0})");
+  EXPECT_EQ(Parse(j).model.lungs[0].curve_pressure_Pa.size(), 3u);
+
+  auto expect = [&](const Json& bad, const std::string& text) {
+    const std::string e = Error(bad);
+    EXPECT_NE(e.find(text), std::string::npos) << "got: " << e << "\nwanted: " << text;
+  };
+  Json b = j;
+  b["lung_mechanics"][0]["recoil_curve"][2][1] = 100;
+  expect(b, "scene.json: /lung_mechanics/0/recoil_curve/2/1: pressures must increase with volume");
+  b = j;
+  b["lung_mechanics"][0]["compliance_m3_per_Pa"] = 1e-6;
+  expect(b, "scene.json: /lung_mechanics/0/compliance_m3_per_Pa: not allowed with recoil_curve");
+  b = j;
+  b["lung_mechanics"][0] = Json::parse(R"({"region": "skin", "compliance_m3_per_Pa": 2e-6, "resistance_Pa_s_per_m3": 1})");
+  expect(b, "scene.json: /lung_mechanics/0: exactly one of relaxation_volume_m3 and rest_pleural_pressure_Pa");
+  b["lung_mechanics"][0]["relaxation_volume_m3"] = 1e-3;
+  b["lung_mechanics"][0]["abdominal_compartment"] = "belly";
+  expect(b, "scene.json: /lung_mechanics/0/abdominal_compartment: no compartment named \"belly\"");
+  b["lung_mechanics"][0].erase("abdominal_compartment");
+  b["lung_mechanics"][0]["region"] = "tissue";
+  expect(b, "scene.json: /lung_mechanics/0/region: a lung needs a closed surface");
+  b["lung_mechanics"][0]["region"] = "skin";
+  b["lung_mechanics"][0]["compliance_m3_per_Pa"] = -1;
+  expect(b, "scene.json: /lung_mechanics/0/compliance_m3_per_Pa:");
+  b["lung_mechanics"][0]["compliance_m3_per_Pa"] = 1e-6;
+  b["lung_mechanics"][0]["volume_L"] = 3;
+  expect(b, "scene.json: /lung_mechanics/0/volume_L: unknown key");
 }
 
 // The shipped example: Figure 2 in miniature runs 0.2 s (one contraction and

@@ -74,6 +74,17 @@ struct TrunkOptions {
   double tendon_k_N_per_m = 2.3;           // all central tendon links together
   double wall_k_N_per_m = 3000.0;          // all abdominal wall LAFs together
   double damping_time_s = 0.2;
+  // Lungs with their own pressure (sim/.../lung.h, issue 12 item 3): off by
+  // default this session, so the calibration and demo numbers stay. On: the
+  // lung layer gets the law P_pl = -R Q - (V - V0) / C_L with C_L 0.2 L/cmH2O,
+  // R 2 cmH2O/(L/s) and V0 such that P_pl is -5 cmH2O at rest; the ribs,
+  // the diaphragm and the mediastinum are pre-stressed against that rest
+  // pressure (balanced_pleural_pressure_Pa), so the rest shape stays an
+  // equilibrium; monitors lungs.* and lungs.transdiaphragmatic_pressure_Pa.
+  bool lung_mechanics = false;
+  double lung_compliance_m3_per_Pa = 0.2e-3 / 98.0665;     // 0.2 L/cmH2O
+  double lung_resistance_Pa_s_per_m3 = 2 * 98.0665 / 1e-3;  // 2 cmH2O/(L/s)
+  double lung_rest_pleural_pressure_Pa = -5 * 98.0665;      // -5 cmH2O
   double time_step_s = 0.0;   // 0: 1 ms, or twice StableTimeStep if that is smaller
   ProgressCallback progress;  // optional
 
