@@ -40,6 +40,16 @@ TEST(LungLaw, LinearAndCurveRecoilAndPleuralPressure) {
   EXPECT_NEAR(LungRecoilPressurePa(lj, Jet(3.5e-3, 0)).v[0], 4e5, 1e-6);
 }
 
+// A linear lung law: C_L, V0, R.
+LungMechanics<double> LinearLaw(double compliance_m3_per_Pa, double relaxation_volume_m3,
+                                double resistance_Pa_s_per_m3 = 0.0) {
+  LungMechanics<double> law;
+  law.compliance_m3_per_Pa = compliance_m3_per_Pa;
+  law.relaxation_volume_m3 = relaxation_volume_m3;
+  law.resistance_Pa_s_per_m3 = resistance_Pa_s_per_m3;
+  return law;
+}
+
 // An icosphere (radius r, 162 nodes) as an elastic region with no shape
 // memory, each node held by a LAF of stiffness k to its rest position, in a
 // viscous medium c per node; optionally a lung layer inside it.
@@ -110,10 +120,7 @@ Matrix3X<double> WallVolumeGradient(const Model<double>& m) {
 TEST(LungForces, VolumeGradientMatchesFiniteDifferences) {
   Balloon spec;
   ModelBuilder b = BalloonBuilder(spec);
-  LungMechanics<double> law;
-  law.compliance_m3_per_Pa = 1e-7;
-  law.relaxation_volume_m3 = 5e-4;
-  b.AddLungMechanics("wall", law);
+  b.AddLungMechanics("wall", LinearLaw(1e-7, 5e-4));
   Model<double> m = b.Build();
   // Perturb the shape so that the gradient is not radial.
   std::mt19937 rng(3);
@@ -143,10 +150,7 @@ TEST(LungForces, PassedBackThroughBindingWeightsSumToTheLayerForces) {
   Balloon spec;
   spec.layer = true;
   ModelBuilder b = BalloonBuilder(spec);
-  LungMechanics<double> law;
-  law.compliance_m3_per_Pa = 1e-7;
-  law.relaxation_volume_m3 = 3e-4;
-  b.AddLungMechanics("lung", law);
+  b.AddLungMechanics("lung", LinearLaw(1e-7, 3e-4));
   const Model<double> m = b.Build();
   ASSERT_EQ(m.lungs[0].layer, 0);
   const LayerBinding& binding = m.layers[0].binding;
@@ -278,11 +282,7 @@ TEST(LungBalloon, PressureStepFollowsFirstOrderLawThroughLayerBinding) {
 TEST(LungBalloon, TimeStepLimitWarnsForAnExplicitResistance) {
   Balloon spec;
   ModelBuilder b = BalloonBuilder(spec);
-  LungMechanics<double> law;
-  law.compliance_m3_per_Pa = 1e-7;
-  law.relaxation_volume_m3 = 5.2e-4;
-  law.resistance_Pa_s_per_m3 = 3e6;
-  b.AddLungMechanics("wall", law);
+  b.AddLungMechanics("wall", LinearLaw(1e-7, 5.2e-4, 3e6));
   Model<double> m = b.Build();
   SimulationOptions o;
   o.time_step_s = 1e-4;
