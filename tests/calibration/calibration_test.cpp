@@ -124,13 +124,15 @@ std::vector<double> Times(double t0, double t1, int n) {
   return t;
 }
 
-// Column j of the exact Jacobian against central differences.
-void ExpectExactMatchesCentral(Calibration* fit, const std::vector<double>& p, double tolerance) {
+// Column j of the exact Jacobian against central differences; the Jet run's
+// values against the double run's to value_tolerance (relative).
+void ExpectExactMatchesCentral(Calibration* fit, const std::vector<double>& p, double tolerance,
+                               double value_tolerance = 1e-12) {
   Eigen::VectorXd r, rc;
   Eigen::MatrixXd J, Jc;
   ASSERT_TRUE(fit->Residuals(p, Derivatives::kExact, &r, &J));
   ASSERT_TRUE(fit->Residuals(p, Derivatives::kCentral, &rc, &Jc));
-  EXPECT_LT((r - rc).norm(), 1e-12 * std::max(1.0, r.norm())) << "the Jet value part is the double run";
+  EXPECT_LT((r - rc).norm(), value_tolerance * std::max(1.0, r.norm())) << "the Jet value part is the double run";
   for (int j = 0; j < fit->num_parameters(); ++j) {
     const double scale = Jc.col(j).norm();
     ASSERT_GT(scale, 1e-12 * std::max(1.0, r.norm())) << fit->config().parameters[j].name << " moves nothing";
@@ -234,6 +236,31 @@ TEST(Calibration, TrunkExactDerivativesOfEveryKindOfParameterMatchCentralDiffere
   params.push_back({"gravity_z", "/environment/gravity_m_per_s2/2", "", 0, -10, 10, "identity"});
   Calibration fit(Config(dir, ConfigJson(TrunkScene(), 0.25, params, data)));
   ExpectExactMatchesCentral(&fit, {220, 2500, 1.2, 6, 3, 2000, 0.1, -2}, 1e-4);
+}
+
+// Issue 12 item 3: the lung law's compliance and airway resistance are
+// scene numbers a fit names by pointer (C_L also moves V0, set from the rest
+// pleural pressure: affine), and the lung's monitors are fittable data; the
+// exact derivatives match central differences.
+TEST(Calibration, TrunkLungComplianceAndResistanceHaveExactDerivatives) {
+  const std::string dir = TestDir("trunk_lung_derivatives");
+  std::string out;
+  ASSERT_EQ(respira::testing::RunRespira("phantom trunk --lung-mechanics --mean-edge-m 0.02 --period-s 0.5 "
+                                         "--contraction-s 0.2 --relaxation-s 0.2 --duration-s 1 --out '" +
+                                             dir + "/scene'",
+                                         &out),
+            0)
+      << out;
+  const Json data = ZeroData(dir, {"lungs.volume_m3", "lungs.pleural_pressure_Pa", "lungs.flow_m3_per_s"},
+                             Times(0.0, 0.2, 21), {1e-5, 1.0, 1e-4});
+  const std::vector<Param> params = {
+      {"C_L", "/lung_mechanics/0/compliance_m3_per_Pa", "", 2.04e-6, 0.5e-6, 8e-6},
+      {"R", "/lung_mechanics/0/resistance_Pa_s_per_m3", "", 1.96e5, 0.5e5, 8e5}};
+  Calibration fit(Config(dir, ConfigJson(dir + "/scene/scene.json", 0.2, params, data)));
+  // Values to 1e-11: the double and Jet paths of the shape memory round
+  // differently (1e-16), and the flow, a difference of volumes over one step
+  // (V / dV about 1e3), amplifies that (measured 2.4e-12).
+  ExpectExactMatchesCentral(&fit, {2.5e-6, 1.5e5}, 1e-4, 1e-11);
 }
 
 TEST(Calibration, TrunkLoopResidualsAreDistancesToTheSimulatedClosedCurve) {
