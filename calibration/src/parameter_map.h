@@ -42,6 +42,9 @@ enum class FieldKind {
   kStiffeningStrain,   // regions[index].memory.stiffening_strain
   kMembraneEt,         // regions[index].membrane.youngs_modulus_times_thickness_N_per_m
   kMembraneNu,         // regions[index].membrane.poisson_ratio
+  kLungCompliance,     // lungs[index].compliance_m3_per_Pa
+  kLungResistance,     // lungs[index].resistance_Pa_s_per_m3
+  kLungRelaxationVolume,  // lungs[index].relaxation_volume_m3 (moves with C_L under rest_pleural_pressure_Pa)
   kMembraneD,          // regions[index].membrane.bending_modulus_N_m
 };
 
@@ -98,6 +101,12 @@ T& Field(sim::Model<T>& m, const FieldRef& f) {
       return m.pressure_loads[f.index].pressure_Pa;
     case FieldKind::kPressureEvent:
       return m.pressure_loads[f.index].factor.value(f.sub);
+    case FieldKind::kLungCompliance:
+      return m.lungs[f.index].compliance_m3_per_Pa;
+    case FieldKind::kLungResistance:
+      return m.lungs[f.index].resistance_Pa_s_per_m3;
+    case FieldKind::kLungRelaxationVolume:
+      return m.lungs[f.index].relaxation_volume_m3;
     case FieldKind::kGravity:
       break;
     case FieldKind::kMembraneEt:
