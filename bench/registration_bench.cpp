@@ -5,7 +5,9 @@
 //    PCL's ICP and GICP, Open3D's point-to-plane ICP (normals counted) where
 //    Open3D is found. One thread each. Counters: rotation and translation error.
 //  - BM_FullRegistration: the default trunk to 80 markers + a 50k-point dome.
-//  - BM_TrackFrames/0: piecewise tracking, frames per second; /1: bones only.
+//  - BM_TrackFrames/<bones only>/<Ceres>: tracking frames per second, full
+//    piecewise or bones only, the fixed-structure Gauss-Newton or (reference)
+//    the per-frame Ceres problem.
 // Run with OMP_NUM_THREADS=1 (Open3D's normals and ICP, PCL's GICP use OpenMP).
 #include <benchmark/benchmark.h>
 
@@ -180,34 +182,55 @@ void BM_FullRegistration(benchmark::State& state) {
 }
 BENCHMARK(BM_FullRegistration)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// Tracking: 20 distinct frames (the warp growing by 2% per frame, fresh
+// noise, outliers and gaps each), played forwards and backwards (neighbours
+// follow each other, as in a breath) to `frames` frames. Only the tracking
+// stage is timed (Track registers the reference frame first).
 void BM_TrackFrames(benchmark::State& state) {
   namespace rt = respira::registration::testing;
   const auto& m = DefaultTrunk().model;
   rt::SubjectOptions so;
   so.dome_points = 2000;
   const rt::Subject ref = rt::MakeSubject(m, so);
-  std::vector<respira::registration::MarkerFrame> frames;
+  std::vector<respira::registration::MarkerFrame> distinct;
   for (int f = 1; f <= 20; ++f) {
     rt::SubjectOptions fo = so;
     fo.warp_gain = 1.0 + 0.02 * f;
     fo.seed = so.seed + f;
     fo.dome_points = 10;
-    frames.push_back(rt::MakeSubject(m, fo).frame);
+    distinct.push_back(rt::MakeSubject(m, fo).frame);
+  }
+  const bool ceres = state.range(1) != 0;
+  const size_t n = ceres ? 20 : 400;  // the Ceres path runs at a few frames per second
+  std::vector<respira::registration::MarkerFrame> frames;
+  for (size_t f = 0; f < n; ++f) {
+    const size_t k = f % 40;
+    frames.push_back(distinct[k < 20 ? k : 39 - k]);
   }
   const auto p = rt::MakeProblem(m, ref, true);
   respira::registration::RegistrationOptions o;
   o.track_bones_only = state.range(0) != 0;
+  o.track_with_ceres = ceres;
   double track_s = 0;
   for (auto _ : state) {
     std::vector<respira::registration::RegistrationResult> out;
     const auto sum = respira::registration::Track(p, frames, o, &out);
     track_s = sum.stages.back().time_s;
+    state.counters["outer_loops_per_frame"] = static_cast<double>(sum.stages.back().iterations) / frames.size();
     state.SetLabel(sum.termination_type);
   }
+  state.counters["frames"] = static_cast<double>(frames.size());
   state.counters["frames_per_s"] = frames.size() / track_s;
 }
-// Argument: 0 full piecewise tracking, 1 bones only (track_bones_only).
-BENCHMARK(BM_TrackFrames)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
+// Arguments: {0 full piecewise tracking, 1 bones only (track_bones_only)} x
+// {0 the fixed-structure Gauss-Newton, 1 the per-frame Ceres problem (reference)}.
+BENCHMARK(BM_TrackFrames)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 

@@ -34,6 +34,10 @@ respira_test_folder(respira_registration_tests ${CMAKE_CURRENT_SOURCE_DIR}/regis
 if(TARGET respira_registration_tests AND TARGET respira)
   add_dependencies(respira_registration_tests respira)
 endif()
+# track_solver_test checks the private tracking solver (registration/src).
+if(TARGET respira_registration_tests)
+  target_include_directories(respira_registration_tests PRIVATE ${PROJECT_SOURCE_DIR}/registration/src)
+endif()
 respira_test_folder(respira_calibration_tests ${CMAKE_CURRENT_SOURCE_DIR}/calibration respira::calibration)
 respira_test_folder(respira_pipeline_tests ${CMAKE_CURRENT_SOURCE_DIR}/pipeline respira::pipeline)
 respira_test_folder(respira_report_tests ${CMAKE_CURRENT_SOURCE_DIR}/report respira::report)

@@ -20,19 +20,6 @@ namespace {
 constexpr double kSchedule[] = {100.0, 10.0, 1.0};
 constexpr int kScheduleSteps = kFinalStiffnessStep + 1;
 static_assert(sizeof(kSchedule) / sizeof(kSchedule[0]) == kScheduleSteps);
-// Consistency terms, as standard deviations: joints and shared elements
-// (0.1 mm, ten times inside the 1 mm bound), hinge axes (rad).
-constexpr double kJointSigma_m = 1e-4;
-constexpr double kAxisSigma_rad = 1e-3;
-// Priors that remove the gauge freedoms without biasing observed parts:
-// soft-graph drift, bone poses relative to the similarity (the layer
-// corrections' prior is RegistrationOptions::layer_correction_sigma_m).
-constexpr double kSoftPriorSigma_m = 0.1;
-constexpr double kPosePriorSigma_rad = 0.2, kPosePriorSigma_m = 0.05;
-// Smallest dead zone of the link-length term (links of near-zero rest length).
-constexpr double kLinkBand_m = 5e-3;
-// Huber loss threshold in units of the residual's sigma.
-constexpr double kHuber = 3.0;
 
 // A residual on an expression P (point_expr.h): the vector P (3), |P| - L
 // outside the band [-band, band] (1), or n . P (1), divided by sigma. Measurements are folded into c.
@@ -117,14 +104,6 @@ void AddExpr(ceres::Problem* problem, const PointExpr& e, ExprCost::Kind kind, c
   problem->AddResidualBlock(cost, loss, blocks);
 }
 
-// Bones-only tracking: the graph translations are constants of the frame,
-// folded into e.c, so that only the poses are parameters.
-PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) {
-  for (const NodeTerm& n : e.nodes) e.c += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
-  e.nodes.clear();
-  return e;
-}
-
 // (u_i - u_j) / sigma, or u_i / sigma with one block.
 struct DiffCost {
   double inv_sigma;
@@ -183,8 +162,14 @@ struct AxisWorldCost {
   }
 };
 
-// Expression of a joint anchor of body `body` (-1: the world), given in that
-// body's frame.
+}  // namespace
+
+PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) {
+  for (const NodeTerm& n : e.nodes) e.c += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
+  e.nodes.clear();
+  return e;
+}
+
 PointExpr AnchorExpr(const sim::Model<double>& model, const ModelExpressions& ex, int body,
                      const Eigen::Vector3d& anchor) {
   PointExpr e;
@@ -206,8 +191,6 @@ Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions&
   return (ex.similarity.R * w).normalized();
 }
 
-}  // namespace
-
 double OutlierDistance(const RegistrationOptions& options) {
   return options.outlier_threshold_sigma * options.marker_sigma_m * std::sqrt(3.0);
 }
@@ -223,12 +206,11 @@ PointExpr MarkerExpr(const PiecewiseData& d, size_t i) {
 
 Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
   Eigen::Matrix3Xd x(3, d.ex.element.size());
+  const std::vector<Eigen::Matrix3d> R = PoseRotations(s.poses);
   for (size_t e = 0; e < d.ex.element.size(); ++e)
-    x.col(e) = Evaluate(d.ex.element[e], s.ds, s.poses, s.nodes);
+    x.col(e) = Evaluate(d.ex.element[e], s.ds, R, s.poses, s.nodes);
   return x;
 }
-
-namespace {
 
 // Outliers, re-flagged from every valid marker against the current state x
 // (3 by #elements); returns whether a flag changed. The residual is the one
@@ -262,7 +244,10 @@ bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
   return changed;
 }
 
-}  // namespace
+double GraphEdgeInvSigma(const RegistrationOptions& options, int step, double edge_length_m) {
+  const double stiff = std::sqrt(options.smoothness_weight * kSchedule[step]);
+  return stiff / (0.1 * std::max(edge_length_m, 1e-3));
+}
 
 PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d>& measured,
                              const std::vector<uint8_t>& valid, const RegistrationOptions& options,
@@ -400,12 +385,10 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
               std::max(kLinkBand_m, options.link_stretch_max * L0), 1.0 / kJointSigma_m, nullptr, s);
     }
     // Graph smoothness (stiffness schedule) and priors.
-    const double stiff = std::sqrt(options.smoothness_weight * kSchedule[step]);
     for (size_t g = 0; g < ex.graphs.size() && !d->bones_only; ++g) {
       const Graph& G = ex.graphs[g];
       for (const auto& [i, j] : G.edges) {
-        const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();
-        const double inv = stiff / (0.1 * std::max(len, 1e-3));
+        const double inv = GraphEdgeInvSigma(options, step, (G.nodes.col(i) - G.nodes.col(j)).norm());
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}),
                                  nullptr, &s->nodes[3 * (G.first_node + i)],
                                  &s->nodes[3 * (G.first_node + j)]);

@@ -47,6 +47,37 @@ struct PiecewiseData {
   double pose_prior_scale = 1.0;  // multiplies the pose priors' sigmas (piecewise.cpp)
 };
 
+// Consistency terms, as standard deviations: joints and shared elements
+// (0.1 mm, ten times inside the 1 mm bound), hinge axes (rad).
+constexpr double kJointSigma_m = 1e-4;
+constexpr double kAxisSigma_rad = 1e-3;
+// Priors that remove the gauge freedoms without biasing observed parts:
+// soft-graph drift, bone poses relative to the similarity (the layer
+// corrections' prior is RegistrationOptions::layer_correction_sigma_m).
+constexpr double kSoftPriorSigma_m = 0.1;
+constexpr double kPosePriorSigma_rad = 0.2, kPosePriorSigma_m = 0.05;
+// Smallest dead zone of the link-length term (links of near-zero rest length).
+constexpr double kLinkBand_m = 5e-3;
+// Huber loss threshold of the data terms, in units of the residual's sigma.
+constexpr double kHuber = 3.0;
+
+// The last step of the stiffness schedule (piecewise.cpp; 0 is the stiffest).
+constexpr int kFinalStiffnessStep = 2;
+// 1 / sigma of a graph edge's smoothness term (u_i - u_j) at schedule step
+// `step` for an edge of rest length edge_length_m.
+double GraphEdgeInvSigma(const RegistrationOptions& options, int step, double edge_length_m);
+
+// Bones-only tracking: the graph translations are constants of the frame,
+// folded into e.c, so that only the poses are parameters.
+PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes);
+// Expression of a joint anchor of body `body` (-1: the world), given in that
+// body's frame.
+PointExpr AnchorExpr(const sim::Model<double>& model, const ModelExpressions& ex, int body,
+                     const Eigen::Vector3d& anchor);
+// A body's axis (body frame; the world's for body -1) in the similarity frame.
+Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions& ex, int body,
+                        const Eigen::Vector3d& axis);
+
 // Expression of a marker (corners' expressions, barycentric, plus its offset).
 PointExpr MarkerExpr(const PiecewiseData& d, size_t i);
 // Every element's subject position (3 by #elements).
@@ -59,8 +90,12 @@ struct PiecewiseReport {
   int solver_iterations = 0;
 };
 
-// The last step of the stiffness schedule (piecewise.cpp; 0 is the stiffest).
-constexpr int kFinalStiffnessStep = 2;
+// Outliers re-flagged from every valid marker against the state s (x: its
+// element positions, read for auto placement's normals); returns whether a
+// flag changed (registration.h: the threshold).
+bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
+                  const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
+                  const RegistrationOptions& options, PiecewiseState* s);
 
 // Runs outer loops from `first_step` of the stiffness schedule (0: stiffest;
 // tracking starts at kFinalStiffnessStep, outliers flagged before the first

@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <numeric>
 
 #include "piecewise.h"
 #include "point_expr.h"
+#include "track_solver.h"
 #include "respira/registration/correspondence.h"
 #include "respira/registration/icp.h"
 #include "respira/registration/transform_estimation.h"
@@ -226,7 +228,7 @@ namespace {
 void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const internal::PiecewiseState& s,
                 const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& use,
                 const std::vector<Eigen::Matrix4d>& surface_alignment, RegistrationResult* r, StageReport* st,
-                bool surface_distances = true) {
+                bool surface_distances = true, internal::FrameSolver* solver = nullptr) {
   const sim::Model<double>& m = *p.model;
   const Similarity& S = d.ex.similarity;
   // The similarity refined by the piecewise stage's scale about c0.
@@ -237,7 +239,11 @@ void FillResult(const RegistrationProblem& p, internal::PiecewiseData& d, const 
   Sr.t = c0 + g * (S.t - c0);
   r->similarity = Sr.ToMatrix();
   r->scale = Sr.scale;
-  r->x_subject = internal::EvaluateAll(d, s);
+  if (solver) {  // tracking: its flat copy of the expressions
+    solver->Positions(s, &r->x_subject);
+  } else {
+    r->x_subject = internal::EvaluateAll(d, s);
+  }
   r->rigid_pose.resize(m.rigid_bodies.size());
   for (size_t b = 0; b < m.rigid_bodies.size(); ++b) {
     const double* q = s.poses.empty() ? nullptr : &s.poses[6 * b];
@@ -633,6 +639,10 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   d.bones_only = options.track_bones_only;
   RegistrationOptions track_options = options;
   track_options.max_solver_iterations = std::min(options.max_solver_iterations, kTrackSolverIterations);
+  const int max_outer = std::min(kTrackOuterLoops, options.max_piecewise_iterations);
+  // The fast path's layout and symbolic factorisation, once for all frames.
+  std::unique_ptr<internal::FrameSolver> solver;
+  if (!options.track_with_ceres) solver = std::make_unique<internal::FrameSolver>(d, track_options, s);
   double worst_rms = 0;
   for (size_t f = 0; f < frames.size(); ++f) {
     const MarkerFrame& frame = frames[f];
@@ -650,8 +660,9 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
       // From the previous frame at the final stiffness (a frame that does
       // not change is then converged in one loop); at most kTrackOuterLoops.
       const internal::PiecewiseReport pr =
-          internal::RunPiecewise(&d, frame.measured_m, use, track_options, internal::kFinalStiffnessStep,
-                                 std::min(kTrackOuterLoops, options.max_piecewise_iterations), &s);
+          solver ? solver->Solve(frame.measured_m, use, max_outer, &s)
+                 : internal::RunPiecewise(&d, frame.measured_m, use, track_options,
+                                          internal::kFinalStiffnessStep, max_outer, &s);
       st.iterations += pr.iterations;
       if (pr.termination_type != "converged") {
         st.termination_type = Worse(st.termination_type, pr.termination_type);
@@ -661,7 +672,7 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
     StageReport fr;
     // No surface distances per frame: the surfaces belong to the reference
     // (and measuring them cost more than the frame's fit).
-    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr, false);
+    FillResult(problem, d, s, frame.measured_m, use, alignment, &r, &fr, false, solver.get());
     if (fr.markers.count > 0 && fr.markers.rms_m > options.poor_fit_sigma * options.marker_sigma_m) {
       st.termination_type = Worse(st.termination_type, "poor_fit");
       st.message =

@@ -153,9 +153,10 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
 struct TrackRun {
   RegistrationSummary summary;
   std::vector<Errors> errors;  // per frame
+  std::vector<RegistrationResult> per_frame;
 };
 
-TrackRun TrackChangingWarp(bool bones_only) {
+TrackRun TrackChangingWarp(bool bones_only, bool with_ceres = false) {
   const sim::Model<double>& m = GenericTrunk().model;
   SubjectOptions so;
   const Subject ref = MakeSubject(m, so);
@@ -168,10 +169,11 @@ TrackRun TrackChangingWarp(bool bones_only) {
     truth.push_back(MakeSubject(m, fo));
     frames.push_back(truth.back().frame);
   }
-  std::vector<RegistrationResult> per_frame;
   RegistrationOptions o;
   o.track_bones_only = bones_only;
+  o.track_with_ceres = with_ceres;
   TrackRun run;
+  std::vector<RegistrationResult>& per_frame = run.per_frame;
   run.summary = Track(MakeProblem(m, ref, true), frames, o, &per_frame);
   std::printf("%s", run.summary.FullReport().c_str());
   EXPECT_NE(run.summary.termination_type, "failure") << run.summary.message;
@@ -210,6 +212,36 @@ TEST(Twin, TrackingBonesOnly) {
     const Errors& E = run.errors[f];
     EXPECT_LE(E.rib_mean_m, 4.25e-3) << "frame " << f + 1;
     EXPECT_LE(E.rib_worst_m, 7e-3) << "frame " << f + 1;
+  }
+}
+
+// The fixed-structure Gauss-Newton (the default) and the per-frame Ceres
+// problem (track_with_ceres) minimise the same cost: their fits agree vertex
+// by vertex, full and bones only.
+TEST(Twin, TrackingFastSolverAgreesWithCeres) {
+  for (bool bones_only : {false, true}) {
+    const TrackRun fast = TrackChangingWarp(bones_only), ceres = TrackChangingWarp(bones_only, true);
+    ASSERT_EQ(fast.per_frame.size(), ceres.per_frame.size());
+    for (size_t f = 0; f < fast.per_frame.size(); ++f) {
+      const double diff =
+          (fast.per_frame[f].x_subject - ceres.per_frame[f].x_subject).colwise().norm().maxCoeff();
+      std::printf("%s frame %zu: largest vertex difference %.4f mm\n", bones_only ? "bones only" : "full",
+                  f + 1, 1e3 * diff);
+      EXPECT_LE(diff, 0.05e-3) << (bones_only ? "bones only" : "full") << " frame " << f + 1;
+    }
+  }
+}
+
+// Same input, same output: two tracking runs are bitwise equal.
+TEST(Twin, TrackingIsDeterministic) {
+  for (bool bones_only : {false, true}) {
+    const TrackRun a = TrackChangingWarp(bones_only), b = TrackChangingWarp(bones_only);
+    ASSERT_EQ(a.per_frame.size(), b.per_frame.size());
+    for (size_t f = 0; f < a.per_frame.size(); ++f) {
+      EXPECT_TRUE(a.per_frame[f].x_subject == b.per_frame[f].x_subject) << "frame " << f + 1;
+      for (size_t k = 0; k < a.per_frame[f].rigid_pose.size(); ++k)
+        EXPECT_TRUE(a.per_frame[f].rigid_pose[k] == b.per_frame[f].rigid_pose[k]) << "frame " << f + 1;
+    }
   }
 }
 

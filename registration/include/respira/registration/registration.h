@@ -137,6 +137,12 @@ struct RegistrationOptions {
   // Tracking (Track) fits only the rigid poses of the bones, the elastic
   // deformation and the layer corrections held at the reference frame's.
   bool track_bones_only = false;
+  // Tracking's per-frame solver. false: Gauss-Newton on the tracking
+  // problem's fixed structure (normal equations analysed once, factorised per
+  // step; src/track_solver.h); true: the reference registration's Ceres
+  // problem rebuilt per outer loop (the earlier path, about 100x slower, kept
+  // as the reference that the fast one is tested and benchmarked against).
+  bool track_with_ceres = false;
   // ---- bounds checked on the result ("poor_fit" when broken)
   double poor_fit_sigma = 3.0;    // inlier marker RMS (3D) <= this * marker_sigma_m
   double joint_gap_max_m = 1e-3;  // joint anchors apart by at most this
@@ -216,8 +222,12 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // deformation are re-fitted from the markers (surfaces belong to the
 // reference frame) at the final graph stiffness, this frame's outliers
 // flagged before the first solve, the priors centred on the reference fit
-// (bones 4x tighter), at most 4 outer loops of 15 Ceres iterations per frame;
-// a frame that does not change converges in one loop.
+// (bones 4x tighter). Per frame: damped Gauss-Newton (at most 10 steps, the Huber loss
+// as IRLS weights) on a structure laid out and analysed once for the whole
+// trajectory, converged when its step is below 1e-6 m with the outliers
+// settled (else re-flagged and solved again, at most 4 times);
+// track_with_ceres: at most 4 outer loops of 15 Ceres iterations instead.
+// A frame that does not change converges in one loop.
 // per_frame gets one result per frame (without surface_distance).
 RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<MarkerFrame>& frames,
                           const RegistrationOptions& options, std::vector<RegistrationResult>* per_frame);
