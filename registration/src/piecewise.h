@@ -88,6 +88,7 @@ struct PiecewiseReport {
   std::string message;
   int iterations = 0;  // outer loops
   int solver_iterations = 0;
+  int factorizations = 0;  // FrameSolver: numeric factorisations of the normal equations
 };
 
 // Outliers re-flagged from every valid marker against the state s (x: its

@@ -194,42 +194,19 @@ ModelExpressions BuildExpressions(const sim::Model<double>& model, const Similar
   return ex;
 }
 
-namespace {
-Eigen::Matrix3d PoseRotation(const double* q) {
-  const Eigen::Vector3d w(q[0], q[1], q[2]);
-  const double a = w.norm();
-  return a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
-}
-// rotation(b): body b's rotation matrix.
-template <class RotationOf>
-Eigen::Vector3d EvaluateWith(const PointExpr& e, double ds, RotationOf rotation,
-                             const std::vector<double>& poses, const std::vector<double>& nodes) {
+Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<double>& poses,
+                         const std::vector<double>& nodes) {
   Eigen::Vector3d P = e.c + (1 + ds) * e.cs;
   for (const RigidTerm& r : e.rigid) {
     const double* q = &poses[6 * r.body];
-    P += (1 + ds) * (rotation(r.body) * r.m) + r.W * Eigen::Vector3d(q[3], q[4], q[5]);
+    const Eigen::Vector3d w(q[0], q[1], q[2]);
+    const double a = w.norm();
+    const Eigen::Matrix3d R =
+        a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    P += (1 + ds) * (R * r.m) + r.W * Eigen::Vector3d(q[3], q[4], q[5]);
   }
   for (const NodeTerm& n : e.nodes) P += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
   return P;
-}
-}  // namespace
-
-std::vector<Eigen::Matrix3d> PoseRotations(const std::vector<double>& poses) {
-  std::vector<Eigen::Matrix3d> R(poses.size() / 6);
-  for (size_t b = 0; b < R.size(); ++b) R[b] = PoseRotation(&poses[6 * b]);
-  return R;
-}
-
-Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<Eigen::Matrix3d>& rotation,
-                         const std::vector<double>& poses, const std::vector<double>& nodes) {
-  return EvaluateWith(
-      e, ds, [&](int b) -> const Eigen::Matrix3d& { return rotation[b]; }, poses, nodes);
-}
-
-Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<double>& poses,
-                         const std::vector<double>& nodes) {
-  return EvaluateWith(
-      e, ds, [&](int b) { return PoseRotation(&poses[6 * b]); }, poses, nodes);
 }
 
 }  // namespace respira::registration::internal

@@ -78,10 +78,5 @@ ModelExpressions BuildExpressions(const sim::Model<double>& model, const Similar
 // (6 per body: angle-axis, translation) and node translations (3 per node).
 Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<double>& poses,
                          const std::vector<double>& nodes);
-// The rotation of each pose (6 per body: angle-axis first), and the same
-// evaluation with them given (many points, one rotation per body).
-std::vector<Eigen::Matrix3d> PoseRotations(const std::vector<double>& poses);
-Eigen::Vector3d Evaluate(const PointExpr& e, double ds, const std::vector<Eigen::Matrix3d>& rotation,
-                         const std::vector<double>& poses, const std::vector<double>& nodes);
 
 }  // namespace respira::registration::internal

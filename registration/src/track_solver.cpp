@@ -412,21 +412,23 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
     double cost = Assemble(true);
     SaveDiagonal();
     double lambda = kInitialDamping;
+    int factor_age = -1;  // steps since the last factorisation (-1: none this loop)
     for (int it = 0; it < kMaxGaussNewton; ++it) {
       ++rep.solver_iterations;
-      for (int k = 0; k < n_; ++k) h_[diag_slot_[k]] = diag_[k] * (1 + lambda);
-      bool solved = false;
-      if (bones_only_) {
-        factor_->dense.compute(Hd_);
-        solved = factor_->dense.info() == Eigen::Success;
-        if (solved) dx = factor_->dense.solve(-g_);
-      } else {
-        factor_->sparse.factorize(H_);
-        solved = factor_->sparse.info() == Eigen::Success;
-        if (solved) dx = factor_->sparse.solve(-g_);
+      bool solved = true;
+      if (factor_age < 0 || factor_age >= kChordSteps) {
+        for (int k = 0; k < n_; ++k) h_[diag_slot_[k]] = diag_[k] * (1 + lambda);
+        solved = bones_only_ ? (factor_->dense.compute(Hd_), factor_->dense.info() == Eigen::Success)
+                             : (factor_->sparse.factorize(H_), factor_->sparse.info() == Eigen::Success);
+        ++rep.factorizations;
+        factor_age = 0;
       }
+      ++factor_age;
+      if (solved) dx = bones_only_ ? Eigen::VectorXd(factor_->dense.solve(-g_))
+                                   : Eigen::VectorXd(factor_->sparse.solve(-g_));
       if (!solved || !dx.allFinite()) {
         lambda *= 10;
+        factor_age = -1;
         continue;
       }
       // The largest move of a point: rotations over a 0.2 m lever.
@@ -436,17 +438,27 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
       x_prev = x_;
       x_ += dx;
       if (step < kStepTolerance_m && lambda <= kInitialDamping) {
-        converged = true;
-        break;
+        // A chord step converges linearly and can be small far from the
+        // minimum: converged only on a step of freshly factorised equations.
+        if (factor_age == 1) {
+          converged = true;
+          break;
+        }
+        factor_age = -1;
+        continue;
       }
       const double next = Assemble(false);
-      if (next <= cost) {  // accepted: towards Gauss-Newton
-        lambda = std::max(kMinDamping, 0.1 * lambda);
+      if (next <= cost) {  // accepted: back towards Gauss-Newton (a fresh factorisation when damped)
         cost = Assemble(true);
         SaveDiagonal();
-      } else {  // rejected: damped more (Levenberg-Marquardt), the normal equations kept
+        if (lambda > kInitialDamping) {
+          lambda = std::max(kInitialDamping, 0.1 * lambda);
+          factor_age = -1;
+        }
+      } else {  // rejected: damped more (Levenberg-Marquardt), refactorised at this point
         x_ = x_prev;
         lambda *= 10;
+        factor_age = -1;
       }
     }
     if (!x_.allFinite()) {

@@ -14,6 +14,8 @@
 //     d(R(w) m)/dw = -R [m]x Jr(w), Jr the right Jacobian of SO(3);
 //   - the graph smoothness and all priors are linear: their part of the
 //     normal equations is assembled once;
+//   - the factorisation reused for kChordSteps steps (the steps after the
+//     first from a warm start are small corrections);
 //   - Levenberg-Marquardt damping (as Ceres' trust region, far fewer steps
 //     from a warm start): a step that raises the cost is refused and damped;
 //   - converged when the largest step is below kStepTolerance_m (rotations
@@ -58,11 +60,15 @@ class FrameSolver {
   double Cost(const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
               const PiecewiseState& s, Eigen::VectorXd* gradient);
 
-  static constexpr int kMaxGaussNewton = 10;
+  static constexpr int kMaxGaussNewton = 25;
   // Levenberg-Marquardt damping of the diagonal, H_kk (1 + lambda): from
   // nearly Gauss-Newton, x10 on a step that raised the cost, /10 on one that
   // lowered it.
-  static constexpr double kInitialDamping = 1e-4, kMinDamping = 1e-8;
+  static constexpr double kInitialDamping = 1e-4;
+  // Steps taken with one factorisation (chord steps: the normal equations
+  // of a few steps back, the gradient of this one); a refused step or a
+  // change of damping refactorises.
+  static constexpr int kChordSteps = 4;
   static constexpr double kStepTolerance_m = 1e-6;
 
   struct Term;

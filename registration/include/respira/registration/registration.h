@@ -222,7 +222,7 @@ RegistrationSummary Register(const RegistrationProblem& problem, const Registrat
 // deformation are re-fitted from the markers (surfaces belong to the
 // reference frame) at the final graph stiffness, this frame's outliers
 // flagged before the first solve, the priors centred on the reference fit
-// (bones 4x tighter). Per frame: damped Gauss-Newton (at most 10 steps, the Huber loss
+// (bones 4x tighter). Per frame: damped Gauss-Newton (at most 25 steps, the Huber loss
 // as IRLS weights) on a structure laid out and analysed once for the whole
 // trajectory, converged when its step is below 1e-6 m with the outliers
 // settled (else re-flagged and solved again, at most 4 times);
