@@ -162,13 +162,15 @@ struct AxisWorldCost {
   }
 };
 
-PointExpr FoldNodesIn(PointExpr e, const std::vector<double>& nodes) {
+}  // namespace
+
+PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) {
   for (const NodeTerm& n : e.nodes) e.c += n.w * Eigen::Vector3d(&nodes[3 * n.node]);
   e.nodes.clear();
   return e;
 }
 
-PointExpr AnchorExprIn(const sim::Model<double>& model, const ModelExpressions& ex, int body,
+PointExpr AnchorExpr(const sim::Model<double>& model, const ModelExpressions& ex, int body,
                      const Eigen::Vector3d& anchor) {
   PointExpr e;
   e.c = ex.c0;
@@ -183,24 +185,10 @@ PointExpr AnchorExprIn(const sim::Model<double>& model, const ModelExpressions& 
   return e;
 }
 
-Eigen::Vector3d AxisSimIn(const sim::Model<double>& model, const ModelExpressions& ex, int body,
+Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions& ex, int body,
                         const Eigen::Vector3d& axis) {
   const Eigen::Vector3d w = body < 0 ? axis : Eigen::Vector3d(model.rigid_bodies[body].orientation * axis);
   return (ex.similarity.R * w).normalized();
-}
-
-}  // namespace
-
-PointExpr FoldNodes(PointExpr e, const std::vector<double>& nodes) { return FoldNodesIn(std::move(e), nodes); }
-
-PointExpr AnchorExpr(const sim::Model<double>& model, const ModelExpressions& ex, int body,
-                     const Eigen::Vector3d& anchor) {
-  return AnchorExprIn(model, ex, body, anchor);
-}
-
-Eigen::Vector3d AxisSim(const sim::Model<double>& model, const ModelExpressions& ex, int body,
-                        const Eigen::Vector3d& axis) {
-  return AxisSimIn(model, ex, body, axis);
 }
 
 double OutlierDistance(const RegistrationOptions& options) {
@@ -223,14 +211,12 @@ Eigen::Matrix3Xd EvaluateAll(const PiecewiseData& d, const PiecewiseState& s) {
   return x;
 }
 
-namespace {
-
 // Outliers, re-flagged from every valid marker against the current state x
 // (3 by #elements); returns whether a flag changed. The residual is the one
 // fitted: the 3D distance for labelled markers, the distance along the
 // skin's normal for unlabelled ones (auto placement), whose closest point
 // slides along the skin from loop to loop.
-bool FlagOutliersIn(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
+bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
                   const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
                   const RegistrationOptions& options, PiecewiseState* s) {
   const size_t nm = d.markers.size();
@@ -255,14 +241,6 @@ bool FlagOutliersIn(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
     s->outlier[i] = o;
   }
   return changed;
-}
-
-}  // namespace
-
-bool FlagOutliers(const PiecewiseData& d, const Eigen::Matrix3Xd& x,
-                  const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
-                  const RegistrationOptions& options, PiecewiseState* s) {
-  return FlagOutliersIn(d, x, measured, valid, options, s);
 }
 
 double GraphEdgeInvSigma(const RegistrationOptions& options, int step, double edge_length_m) {
@@ -299,7 +277,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
   // A warm start (tracking: the previous frame's fit at the final
   // stiffness) is close enough to tell this frame's outliers at once, so
   // that the first solve does not follow them.
-  if (first_step >= kScheduleSteps - 1) FlagOutliersIn(*d, x, measured, valid, options, s);
+  if (first_step >= kScheduleSteps - 1) FlagOutliers(*d, x, measured, valid, options, s);
   for (int outer = 0; outer < max_outer; ++outer) {
     rep.iterations = outer + 1;
     const int step = std::min(first_step + outer, kScheduleSteps - 1);
@@ -325,7 +303,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     // skin along itself.
     for (size_t i = 0; i < nm; ++i) {
       if (!valid[i] || s->outlier[i]) continue;
-      PointExpr e = d->bones_only ? FoldNodesIn(MarkerExpr(*d, i), s->nodes) : MarkerExpr(*d, i);
+      PointExpr e = d->bones_only ? FoldNodes(MarkerExpr(*d, i), s->nodes) : MarkerExpr(*d, i);
       if (d->bones_only && e.rigid.empty()) continue;  // on soft tissue only: held
       e.c -= measured[i];
       if (d->reestimate_markers) {
@@ -368,12 +346,12 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     }
     // Joints (ball: anchors together; hinge: also the axes aligned).
     for (const sim::Joint& j : model.joints) {
-      PointExpr e = AnchorExprIn(model, ex, j.body_a, j.anchor_a_body_m);
-      AddScaled(AnchorExprIn(model, ex, j.body_b, j.anchor_b_body_m), -1.0, &e);
+      PointExpr e = AnchorExpr(model, ex, j.body_a, j.anchor_a_body_m);
+      AddScaled(AnchorExpr(model, ex, j.body_b, j.anchor_b_body_m), -1.0, &e);
       AddExpr(&problem, e, ExprCost::kVector, Eigen::Vector3d::Zero(), 0, 0, 1.0 / kJointSigma_m, nullptr, s);
       if (j.type == sim::JointType::kHinge && j.body_a >= 0) {
-        const Eigen::Vector3d a = AxisSimIn(model, ex, j.body_a, j.axis_a_body);
-        const Eigen::Vector3d b = AxisSimIn(model, ex, j.body_b, j.axis_b_body);
+        const Eigen::Vector3d a = AxisSim(model, ex, j.body_a, j.axis_a_body);
+        const Eigen::Vector3d b = AxisSim(model, ex, j.body_b, j.axis_b_body);
         if (j.body_b >= 0) {
           problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AxisCost, 3, 6, 6>(new AxisCost{a, b}),
                                    nullptr, &s->poses[6 * j.body_a], &s->poses[6 * j.body_b]);
@@ -399,19 +377,17 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
       PointExpr e = ex.element[L.element];
       for (int k = 0; k < 3; ++k)
         if (L.barycentric(k) != 0) AddScaled(ex.element[L.corners[k]], -L.barycentric(k), &e);
-      if (d->bones_only) e = FoldNodesIn(std::move(e), s->nodes);
+      if (d->bones_only) e = FoldNodes(std::move(e), s->nodes);
       if (d->bones_only && e.rigid.empty()) continue;  // soft to soft: held
       const double L0 = scale * L.rest_length_m;
       AddExpr(&problem, e, ExprCost::kLength, Eigen::Vector3d::Zero(), L0,
               std::max(kLinkBand_m, options.link_stretch_max * L0), 1.0 / kJointSigma_m, nullptr, s);
     }
     // Graph smoothness (stiffness schedule) and priors.
-    const double stiff = std::sqrt(options.smoothness_weight * kSchedule[step]);
     for (size_t g = 0; g < ex.graphs.size() && !d->bones_only; ++g) {
       const Graph& G = ex.graphs[g];
       for (const auto& [i, j] : G.edges) {
-        const double len = (G.nodes.col(i) - G.nodes.col(j)).norm();
-        const double inv = stiff / (0.1 * std::max(len, 1e-3));
+        const double inv = GraphEdgeInvSigma(options, step, (G.nodes.col(i) - G.nodes.col(j)).norm());
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DiffCost, 3, 3, 3>(new DiffCost{inv}),
                                  nullptr, &s->nodes[3 * (G.first_node + i)],
                                  &s->nodes[3 * (G.first_node + j)]);
@@ -455,7 +431,7 @@ PiecewiseReport RunPiecewise(PiecewiseData* d, const std::vector<Eigen::Vector3d
     const Eigen::Matrix3Xd x_new = EvaluateAll(*d, *s);
     const double change = std::sqrt((x_new - x).colwise().squaredNorm().mean());  // RMS over elements
     x = x_new;
-    const bool flags_changed = FlagOutliersIn(*d, x, measured, valid, options, s);
+    const bool flags_changed = FlagOutliers(*d, x, measured, valid, options, s);
     const bool schedule_done = first_step + outer >= kScheduleSteps - 1;
     if (schedule_done && !flags_changed && change < options.outer_tolerance_m &&
         summary.termination_type == ceres::CONVERGENCE) {
