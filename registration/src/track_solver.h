@@ -16,13 +16,14 @@
 //     normal equations is assembled once;
 //   - the factorisation reused for kChordSteps steps (the steps after the
 //     first from a warm start are small corrections);
-//   - Levenberg-Marquardt damping (as Ceres' trust region, far fewer steps
-//     from a warm start): a step that raises the cost is refused and damped;
-//   - converged when the largest step is below kStepTolerance_m (rotations
-//     times a 0.2 m lever; 1 um, a thousandth of the marker noise) at the
-//     initial damping, then the outliers are
-//     re-flagged and, when a flag changed, the frame solved again (at most
-//     max_outer times).
+//   - Levenberg-Marquardt damping (as Ceres' trust region): a step that
+//     raises the cost is refused and damped (the elastic links' dead zone is
+//     a kink that the Gauss-Newton model cannot see);
+//   - converged when the largest step of freshly factorised equations is
+//     below kStepTolerance_m (rotations times a 0.2 m lever; 1 um, a
+//     thousandth of the marker noise) at the initial damping; then the
+//     outliers are re-flagged and, when a flag changed, the frame solved
+//     again (at most max_outer times).
 // Same input, same output: no threads, a fixed summation order.
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
