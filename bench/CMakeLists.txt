@@ -10,9 +10,13 @@ foreach(_b ${_benches})
     target_link_libraries(${_n} PRIVATE respira::sim respira::data_io benchmark::benchmark)
   endif()
   target_compile_definitions(${_n} PRIVATE RESPIRA_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
-  # Benchmarks named *trunk* build the trunk in-process (the phantoms library).
-  if(_n MATCHES "trunk")
-    target_link_libraries(${_n} PRIVATE respira::phantoms)
+  # Benchmarks named *trunk* build the trunk in-process (the phantoms library),
+  # and so does sim_jet_bench (Jet against double steps on the trunk).
+  if(_n MATCHES "trunk" OR _n STREQUAL "sim_jet_bench")
+    target_link_libraries(${_n} PRIVATE respira::phantoms respira::data_io)
+  endif()
+  if(_n STREQUAL "sim_jet_bench")
+    target_link_libraries(${_n} PRIVATE Ceres::ceres)
   endif()
   respira_warnings(${_n})
 endforeach()

@@ -2,6 +2,9 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <random>
+
+#include "respira/sim/step/forces.h"
 #include "sim_test_util.h"
 
 namespace respira::sim {
@@ -80,6 +83,86 @@ TEST(JetSimulation, IncompressibleDerivativeMatchesCentralDifferences) {
   for (int c = 0; c < 3; ++c) {
     const double fd = (pp(c) - pm(c)) / (2 * h);
     EXPECT_NEAR(pj(c).v[0] / fd, 1.0, 1e-5) << "axis " << c;
+  }
+}
+
+// Shape-memory forces of a cast sphere region on positions x (Jets), through
+// the vectorised kernel (JetPack lanes) unless rest_tangent puts a tangent
+// into the rest coordinates, which sends every node down the scalar path.
+template <typename J>
+Matrix3X<J> JetShapeMemoryForces(const Model<double>& m, const Matrix3X<J>& x, const J& k, double rest_tangent) {
+  Model<J> mj = CastModel<J>(m);
+  Region<J>& region = mj.regions[0];
+  region.memory.k_elasticity_N_per_m = k;
+  region.memory.alpha_m[0].v[0] = rest_tangent;
+  Matrix3X<J> self = Matrix3X<J>::Zero(3, static_cast<Eigen::Index>(region.elements.size()));
+  Matrix3X<J> ring = Matrix3X<J>::Zero(3, static_cast<Eigen::Index>(region.memory.ring.size()));
+  Matrix3X<J> force = Matrix3X<J>::Zero(3, x.cols());
+  const ShapeMemoryOrder order = MakeShapeMemoryOrder(region.memory, internal::kPackLanes);
+  AddShapeMemoryForces(region, x, ParallelOptions{}, &self, &ring, &force, &order);
+  return force;
+}
+
+TEST(JetSimulation, VectorisedShapeMemoryTangentsMatchCentralDifferencesAndTheScalarPath) {
+  // Four tangents: three random directions of the positions and dk. The
+  // Jets of the vectorised kernel (lanes of four nodes, tangents beside the
+  // values) against central differences of the double forces, and against
+  // the scalar Jet kernel.
+  using J4 = ceres::Jet<double, 4>;
+  testing::SphereSpec spec;
+  spec.subdivisions = 3;  // 642 nodes, valences 5 and 6: full groups and a remainder
+  const Model<double> m = testing::ElasticSphere(spec);
+  const int n = m.num_elements();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Matrix3X<double> x = m.x, dir[3];
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) x(c, i) += 2e-3 * u(rng);  // deformed: forces of order k * 1 mm
+  for (auto& d : dir) {
+    d.resize(3, n);
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) d(c, i) = u(rng);
+  }
+  Matrix3X<J4> xj(3, n);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      xj(c, i) = J4(x(c, i));
+      for (int s = 0; s < 3; ++s) xj(c, i).v[s] = dir[s](c, i);
+    }
+  const double k = spec.k_N_per_m;
+  const J4 kj(k, 3);
+  const Matrix3X<J4> f = JetShapeMemoryForces(m, xj, kj, 0.0);
+  const Matrix3X<J4> f_scalar = JetShapeMemoryForces(m, xj, kj, 1e-300);
+  auto forces = [&](const Matrix3X<double>& xx, double kk) {
+    Model<double> q = m;
+    q.regions[0].memory.k_elasticity_N_per_m = kk;
+    return testing::ElasticForces(q, xx);
+  };
+  const Matrix3X<double> f0 = forces(x, k);
+  std::vector<Matrix3X<double>> fd;
+  const double h = 1e-6;
+  for (auto& d : dir) fd.push_back((forces(x + h * d, k) - forces(x - h * d, k)) / (2 * h));
+  fd.push_back((forces(x, k * (1 + 1e-6)) - forces(x, k * (1 - 1e-6))) / (2e-6 * k));
+  double value_scale = 0, value_error = 0, scalar_value_error = 0;
+  std::vector<double> scale(4, 0.0), error(4, 0.0), scalar_error(4, 0.0);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      value_scale = std::max(value_scale, std::abs(f0(c, i)));
+      value_error = std::max(value_error, std::abs(f(c, i).a - f0(c, i)));
+      scalar_value_error = std::max(scalar_value_error, std::abs(f(c, i).a - f_scalar(c, i).a));
+      for (int s = 0; s < 4; ++s) {
+        scale[s] = std::max(scale[s], std::abs(fd[s](c, i)));
+        error[s] = std::max(error[s], std::abs(f(c, i).v[s] - fd[s](c, i)));
+        scalar_error[s] = std::max(scalar_error[s], std::abs(f(c, i).v[s] - f_scalar(c, i).v[s]));
+      }
+    }
+  ASSERT_GT(value_scale, 1e-3) << "the sphere must be deformed";
+  EXPECT_LT(value_error, 1e-12 * value_scale) << "value lanes are the double kernel's";
+  EXPECT_LT(scalar_value_error, 1e-12 * value_scale);
+  for (int s = 0; s < 4; ++s) {
+    ASSERT_GT(scale[s], 1e-5) << "tangent " << s;
+    EXPECT_LT(error[s], 1e-6 * scale[s]) << "tangent " << s << " against central differences";
+    EXPECT_LT(scalar_error[s], 1e-12 * scale[s]) << "tangent " << s << " against the scalar Jet kernel";
   }
 }
 

@@ -154,11 +154,12 @@ void PlaceLayer(const Matrix3X<T>& x_followed_source, const LayerBinding& bindin
     const std::array<Index, 3>& c = binding.corners[i];
     const std::array<int32_t, 3>& cl = binding.corner_local[i];
     const Eigen::Vector3d& w = binding.barycentric[i];
-    const Vec3<T> foot = T(w(0)) * src.col(c[0]) + T(w(1)) * src.col(c[1]) + T(w(2)) * src.col(c[2]);
+    // Rest data (weights, offsets) as doubles: with Jets a product by a
+    // double costs half a product by a Jet; with doubles it is the same.
+    const Vec3<T> foot = w(0) * src.col(c[0]) + w(1) * src.col(c[1]) + w(2) * src.col(c[2]);
     const Vec3<T> nrm = contact_internal::Normalized<T>(
-        T(w(0)) * s.vertex_normal.col(cl[0]) + T(w(1)) * s.vertex_normal.col(cl[1]) +
-        T(w(2)) * s.vertex_normal.col(cl[2]));
-    x->col(layer_nodes[i]) = foot + T(binding.offset_m[i]) * nrm;
+        w(0) * s.vertex_normal.col(cl[0]) + w(1) * s.vertex_normal.col(cl[1]) + w(2) * s.vertex_normal.col(cl[2]));
+    x->col(layer_nodes[i]) = foot + binding.offset_m[i] * nrm;
   }
 }
 

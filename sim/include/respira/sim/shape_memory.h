@@ -96,7 +96,10 @@ struct S3 {
   T x, y, z;
   S3 operator+(const S3& o) const { return {x + o.x, y + o.y, z + o.z}; }
   S3 operator-(const S3& o) const { return {x - o.x, y - o.y, z - o.z}; }
-  S3 operator*(const T& s) const { return {x * s, y * s, z * s}; }
+  // By a scalar of another type too: a constant (double, Pack) times Jets
+  // costs a multiplication per tangent, a Jet times a Jet two.
+  template <typename S>
+  S3 operator*(const S& s) const { return {x * s, y * s, z * s}; }
   S3& operator+=(const S3& o) { x += o.x; y += o.y; z += o.z; return *this; }
   S3& operator-=(const S3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
   T dot(const S3& o) const { return x * o.x + y * o.y + z * o.z; }
@@ -106,10 +109,13 @@ struct S3 {
 
 namespace internal {
 // The kernel on any lane type T: a scalar (double, Jet) or a pack of nodes
-// (Pack2, two nodes of equal valence at once). Q(k, j), P and the parameters
-// are in T; store(j, v) receives the reaction force on ring node j.
-template <typename T, typename Ring, typename Store>
-S3<T> ShapeMemoryKernel(const Ring& Q, bool closed, const T& alpha, const T& beta, const T& gamma,
+// (Pack, kPackLanes nodes of equal valence at once; JetPack, the same for
+// Jets). Q(k, j), P and k are in T; the rest coordinates in C, which is T or,
+// when no parameter flows into them, its constant counterpart (double for a
+// Jet, Pack for a JetPack); store(j, v) receives the reaction force on ring
+// node j.
+template <typename T, typename C, typename Ring, typename Store>
+S3<T> ShapeMemoryKernel(const Ring& Q, bool closed, const C& alpha, const C& beta, const C& gamma,
                         const S3<T>& p, const T& k, const Store& store) {
   using V = S3<T>;
   const int n = static_cast<int>(Q.cols());
@@ -120,7 +126,7 @@ S3<T> ShapeMemoryKernel(const Ring& Q, bool closed, const T& alpha, const T& bet
     a[j] = V{Q(0, j), Q(1, j), Q(2, j)};
     c += a[j];
   }
-  const T inv_n = T(1) / T(n);
+  const C inv_n = C(1) / C(n);
   c = c * inv_n;
   for (int j = 0; j < n; ++j) a[j] -= c;
   V m{T(0), T(0), T(0)};
@@ -167,9 +173,9 @@ S3<T> ShapeMemoryKernel(const Ring& Q, bool closed, const T& alpha, const T& bet
 }
 }  // namespace internal
 
-template <typename T, typename Ring, typename Grad>
-Vec3<T> ShapeMemoryResidualAndReaction(const Ring& Q, bool closed, const T& alpha, const T& beta,
-                                       const T& gamma, const Vec3<T>& P, const T& k,
+template <typename T, typename C, typename Ring, typename Grad>
+Vec3<T> ShapeMemoryResidualAndReaction(const Ring& Q, bool closed, const C& alpha, const C& beta,
+                                       const C& gamma, const Vec3<T>& P, const T& k,
                                        Grad& grad_Q) {
   const internal::S3<T> r = internal::ShapeMemoryKernel(
       Q, closed, alpha, beta, gamma, internal::S3<T>{P(0), P(1), P(2)}, k,

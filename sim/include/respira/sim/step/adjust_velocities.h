@@ -17,14 +17,13 @@ namespace respira::sim {
 // more than guard_fraction * ws->shortest_edge_m in this step. It is a
 // screen, never a verdict: false may be a false alarm (a sum that overflows),
 // so the caller runs the exact check then; true means the exact check passes.
-// For T other than double it always returns false when screening.
+// For Jets the screen looks at the values, as the exact check does.
 template <typename T>
 bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, StepWorkspace<T>* ws,
                       double guard_fraction = -1.0) {
   const int n = model->num_elements();
-  const T inv_dt = T(1.0 / dt);
+  const double inv_dt = 1.0 / dt;  // a double: cheaper with Jets, the same with doubles
   const bool screen = guard_fraction >= 0.0;
-  constexpr bool kDouble = std::is_same_v<T, double>;
   // Raw columns: through Eigen blocks and the workspace's vectors the compiler
   // reloads every base pointer per element (they might alias the stores).
   T* const v = model->v.data();
@@ -49,20 +48,19 @@ bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, St
       for (int k = 0; k < 3; ++k) vi[k] += (xi[k] - xui[k]) * inv_dt;
     }
     if (!screen) return 0;
-    if constexpr (kDouble) {
-      const double* x0i = x0 + 3 * i;
-      double moved2 = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double dk = xi[k] - x0i[k];
-        moved2 += dk * dk;
-      }
-      const double limit = guard_fraction * edge[i];
-      // Any infinity or NaN among the six makes the sum non-finite.
-      const double s = xi[0] + xi[1] + xi[2] + vi[0] + vi[1] + vi[2];
-      return !(moved2 <= limit * limit) || !std::isfinite(s);
-    } else {
-      return 1;
+    // On the values (CheckStep looks at nothing else; ValueOf is the
+    // identity for double).
+    const T* x0i = x0 + 3 * i;
+    double moved2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double dk = ValueOf(xi[k]) - ValueOf(x0i[k]);
+      moved2 += dk * dk;
     }
+    const double limit = guard_fraction * edge[i];
+    // Any infinity or NaN among the six makes the sum non-finite.
+    const double s =
+        ValueOf(xi[0]) + ValueOf(xi[1]) + ValueOf(xi[2]) + ValueOf(vi[0]) + ValueOf(vi[1]) + ValueOf(vi[2]);
+    return !(moved2 <= limit * limit) || !std::isfinite(s);
   };
   int suspect = 0;
   auto over = [&](int count, const auto& element) {

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "respira/sim/internal/jet_pack.h"
 #include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/muscle.h"
 #include "respira/sim/shape_memory.h"
@@ -29,8 +30,9 @@ struct RingView {
 
 // Shape-memory forces of one region, added to `force`. Parallel over nodes;
 // the gather is in a fixed order, so the sum is the same for any thread count.
-// `order` (optional, for T = double): the grouping of MakeShapeMemoryOrder;
-// without it, runs of consecutive nodes are grouped where they match.
+// `order` (optional): the grouping of MakeShapeMemoryOrder; without it, runs
+// of consecutive nodes are grouped where they match. Jets take the grouped
+// path too (JetPack lanes) when no tangent flows into the rest coordinates.
 template <typename T>
 void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const ParallelOptions& par,
                           Matrix3X<T>* self, Matrix3X<T>* ring_force, Matrix3X<T>* force,
@@ -38,24 +40,40 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
   const ShapeMemory<T>& sm = region.memory;
   const int nodes = static_cast<int>(region.elements.size());
   const T k = sm.k_elasticity_N_per_m;
+  constexpr bool kJet = internal::JetTraits<T>::kIsJet;
+  // Rest coordinates into which no parameter flows (calibration frees no
+  // geometry) are taken as doubles by the Jet kernels: a Jet times a double
+  // costs half a Jet times a Jet.
+  const bool constant_rest =
+      internal::TangentsAreZero(sm.alpha_m) && internal::TangentsAreZero(sm.beta_m) &&
+      internal::TangentsAreZero(sm.gamma_m);
   // Scalar path, one node at a time (any T).
   auto one = [&](int l) {
     const int begin = sm.ring_offset[l];
     const int n = sm.ring_offset[l + 1] - begin;
     const RingView<T> Q{x, sm.ring.data() + begin, n};  // no copy of the ring
     auto reaction = ring_force->middleCols(begin, n);
-    const Vec3<T> r = ShapeMemoryResidualAndReaction(
-        Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l],
-        Vec3<T>(x.col(region.elements[l])), k, reaction);
+    Vec3<T> r;
+    if (kJet && constant_rest) {
+      r = ShapeMemoryResidualAndReaction(Q, sm.ring_closed[l] != 0, ValueOf(sm.alpha_m[l]), ValueOf(sm.beta_m[l]),
+                                         ValueOf(sm.gamma_m[l]), Vec3<T>(x.col(region.elements[l])), k, reaction);
+    } else {
+      r = ShapeMemoryResidualAndReaction(Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l],
+                                         Vec3<T>(x.col(region.elements[l])), k, reaction);
+    }
     self->col(l) = -k * r;
   };
-  if constexpr (std::is_same_v<T, double>) {
+  bool grouped = false;  // else the scalar path for every node
+  if constexpr (std::is_same_v<T, double> || kJet) {
+    grouped = constant_rest;
     // Groups of kPackLanes nodes with the same ring size and kind go through
-    // the kernel together (internal::Pack). The formula is the scalar path's,
-    // but the compiler may contract multiply-adds differently in the two, so
-    // which path a node takes is fixed by the grouping (deterministic, and
-    // the same for any thread count).
+    // the kernel together (internal::Pack for double, internal::JetPack for
+    // Jets: lanes of nodes, the tangents beside the values). The formula is
+    // the scalar path's, but the compiler may contract multiply-adds
+    // differently in the two, so which path a node takes is fixed by the
+    // grouping (deterministic, and the same for any thread count).
     using internal::Pack;
+    using Lane = typename internal::LaneOf<T>::type;
     constexpr int L = internal::kPackLanes;
     const int groups = order ? order->groups : nodes / L;
     auto group = [&](int q) {
@@ -74,44 +92,49 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
         return;
       }
       struct GroupRing {
-        const Matrix3X<double>& x;
+        const Matrix3X<T>& x;
         const Index* ring;
         const int* begin;
         int n;
         int cols() const { return n; }
-        Pack operator()(int c, int j) const {
-          Pack p;
-          for (int i = 0; i < L; ++i) p[i] = x(c, ring[begin[i] + j]);
+        Lane operator()(int c, int j) const {
+          Lane p;
+          for (int i = 0; i < L; ++i) internal::SetLane(&p, i, x(c, ring[begin[i] + j]));
           return p;
         }
       } Q{x, sm.ring.data(), begin, n};
-      internal::S3<Pack> p;
+      internal::S3<Lane> p;
       Pack alpha, beta, gamma;
+      Lane k_lanes;
       for (int i = 0; i < L; ++i) {
         const Index e = region.elements[node[i]];
-        p.x[i] = x(0, e);
-        p.y[i] = x(1, e);
-        p.z[i] = x(2, e);
-        alpha[i] = sm.alpha_m[node[i]];
-        beta[i] = sm.beta_m[node[i]];
-        gamma[i] = sm.gamma_m[node[i]];
+        internal::SetLane(&p.x, i, x(0, e));
+        internal::SetLane(&p.y, i, x(1, e));
+        internal::SetLane(&p.z, i, x(2, e));
+        alpha[i] = ValueOf(sm.alpha_m[node[i]]);
+        beta[i] = ValueOf(sm.beta_m[node[i]]);
+        gamma[i] = ValueOf(sm.gamma_m[node[i]]);
+        internal::SetLane(&k_lanes, i, k);
       }
-      Matrix3X<double>& rf = *ring_force;
-      const internal::S3<Pack> r = internal::ShapeMemoryKernel(
-          Q, sm.ring_closed[l0] != 0, alpha, beta, gamma, p, Pack(k), [&](int j, const internal::S3<Pack>& v) {
+      Matrix3X<T>& rf = *ring_force;
+      const internal::S3<Lane> r = internal::ShapeMemoryKernel(
+          Q, sm.ring_closed[l0] != 0, alpha, beta, gamma, p, k_lanes, [&](int j, const internal::S3<Lane>& v) {
             for (int i = 0; i < L; ++i) {
-              rf(0, begin[i] + j) = v.x[i];
-              rf(1, begin[i] + j) = v.y[i];
-              rf(2, begin[i] + j) = v.z[i];
+              rf(0, begin[i] + j) = internal::GetLane<T>(v.x, i);
+              rf(1, begin[i] + j) = internal::GetLane<T>(v.y, i);
+              rf(2, begin[i] + j) = internal::GetLane<T>(v.z, i);
             }
           });
-      for (int i = 0; i < L; ++i) self->col(node[i]) = -k * Vec3<double>(r.x[i], r.y[i], r.z[i]);
+      for (int i = 0; i < L; ++i)
+        self->col(node[i]) = -k * Vec3<T>(internal::GetLane<T>(r.x, i), internal::GetLane<T>(r.y, i),
+                                          internal::GetLane<T>(r.z, i));
     };
-    internal::ParallelFor(groups, ParallelOptions{par.threads, nodes >= par.min_items ? 0 : groups + 1}, group);
-    for (int k = groups * L; k < nodes; ++k) one(order ? order->node[k] : k);
-  } else {
-    internal::ParallelFor(nodes, par, one);
+    if (grouped) {
+      internal::ParallelFor(groups, ParallelOptions{par.threads, nodes >= par.min_items ? 0 : groups + 1}, group);
+      for (int k = groups * L; k < nodes; ++k) one(order ? order->node[k] : k);
+    }
   }
+  if (!grouped) internal::ParallelFor(nodes, par, one);
   internal::ParallelFor(nodes, par, [&](int l) {
     // Scalar sums: fewer instructions than Eigen's packets for 3-vectors.
     T fx = (*self)(0, l), fy = (*self)(1, l), fz = (*self)(2, l);
@@ -183,14 +206,14 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
   }
   // Elastic links between an element and a point of another surface.
   for (const ElasticLink<T>& l : model.links) {
-    const Vec3<T> q = T(l.barycentric(0)) * x.col(l.corners[0]) + T(l.barycentric(1)) * x.col(l.corners[1]) +
-                      T(l.barycentric(2)) * x.col(l.corners[2]);
+    const Vec3<T> q = l.barycentric(0) * x.col(l.corners[0]) + l.barycentric(1) * x.col(l.corners[1]) +
+                      l.barycentric(2) * x.col(l.corners[2]);
     const Vec3<T> d = Vec3<T>(x.col(l.element)) - q;
     const T len = Sqrt(d.squaredNorm());
     if (ValueOf(len) == 0.0) continue;
     const Vec3<T> F = -l.k_N_per_m * (len - T(l.rest_length_m)) / len * d;
     f.col(l.element) += F;
-    for (int k = 0; k < 3; ++k) f.col(l.corners[k]) -= T(l.barycentric(k)) * F;
+    for (int k = 0; k < 3; ++k) f.col(l.corners[k]) -= l.barycentric(k) * F;
   }
   // Muscle contraction: LAFs along the fibres, stiffness k a(t).
   for (const MuscleContraction<T>& mc : model.muscles) AddMuscleContractionForces(mc, x, t_s, &f);

@@ -32,7 +32,8 @@ const Matrix3X<T>& VelocityForForces(const Model<T>& model, IntegratorType integ
 template <typename T>
 void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double dt, const ParallelOptions& par,
                             StepWorkspace<T>* ws) {
-  const T h = T(dt), half_h = T(0.5 * dt);
+  // Time steps as doubles: a Jet times a double costs half a Jet times a Jet.
+  const double h = dt, half_h = 0.5 * dt;
   Matrix3X<T>& x = model->x;
   Matrix3X<T>& v = model->v;
   const bool first = ws->first_step;

@@ -19,6 +19,7 @@
 #include <type_traits>
 
 #include "respira/sim/contact.h"
+#include "respira/sim/internal/jet_pack.h"
 #include "respira/sim/layer.h"
 #include "respira/sim/step/rigid_step.h"
 #include "respira/sim/step/workspace.h"
@@ -105,21 +106,21 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
     T s0 = T(0), s1 = T(0), s2 = T(0), s3 = T(0);
     const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(blk + 1) * kReductionBlock);
     Eigen::Index f = Eigen::Index(blk) * kReductionBlock;
-    if constexpr (std::is_same_v<T, double>) {
-      // kPackLanes faces at a time (see internal::Pack); lanes are summed in
-      // a fixed order at the end of the block, so the result still does not
-      // depend on the thread count.
-      using internal::Pack;
-      using P3 = internal::S3<Pack>;
+    if constexpr (std::is_same_v<T, double> || internal::JetTraits<T>::kIsJet) {
+      // kPackLanes faces at a time (see internal::Pack; internal::JetPack for
+      // Jets); lanes are summed in a fixed order at the end of the block, so
+      // the result still does not depend on the thread count.
+      using Lane = typename internal::LaneOf<T>::type;
+      using P3 = internal::S3<Lane>;
       constexpr int L = internal::kPackLanes;
-      Pack p0(0.0), p1(0.0), p2(0.0), p3(0.0);
-      auto gather = [&](const Matrix3X<double>& m, const Eigen::Index* rows, int corner) {
+      Lane p0(0.0), p1(0.0), p2(0.0), p3(0.0);
+      auto gather = [&](const Matrix3X<T>& m, const Eigen::Index* rows, int corner) {
         P3 v;
         for (int i = 0; i < L; ++i) {
           const Index e = F(rows[i], corner);
-          v.x[i] = m(0, e);
-          v.y[i] = m(1, e);
-          v.z[i] = m(2, e);
+          internal::SetLane(&v.x, i, m(0, e));
+          internal::SetLane(&v.y, i, m(1, e));
+          internal::SetLane(&v.z, i, m(2, e));
         }
         return v;
       };
@@ -135,10 +136,10 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
         p3 += da.dot(dbdc);
       }
       for (int i = 0; i < L; ++i) {
-        s0 += p0[i];
-        s1 += p1[i];
-        s2 += p2[i];
-        s3 += p3[i];
+        s0 += internal::GetLane<T>(p0, i);
+        s1 += internal::GetLane<T>(p1, i);
+        s2 += internal::GetLane<T>(p2, i);
+        s3 += internal::GetLane<T>(p3, i);
       }
     }
     for (; f < end; ++f) {

@@ -75,7 +75,7 @@ void PlaceRigidElements(Model<T>* model) {
   for (const RigidBody<T>& body : model->rigid_bodies) {
     const Eigen::Matrix<T, 3, 3> R = body.orientation.toRotationMatrix();
     for (size_t k = 0; k < body.elements.size(); ++k)
-      model->x.col(body.elements[k]) = body.centre_m + R * body.offsets_body_m.col(k).template cast<T>();
+      model->x.col(body.elements[k]) = body.centre_m + R * body.offsets_body_m.col(k);  // Jet x double: cheaper
   }
 }
 
