@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 
 #include "respira/data_io/scene.h"
@@ -87,6 +88,14 @@ void BM_JetStep(benchmark::State& state) {
   double diff = 0;
   for (Eigen::Index i = 0; i < model.x.cols(); ++i)
     for (int k = 0; k < 3; ++k) diff = std::max(diff, std::abs(model_jet.x(k, i).a - model.x(k, i)));
+  // A hash of the double run's positions (FNV-1a over their bytes, 40 bits,
+  // exact as a counter): equal across builds means the double step is
+  // bitwise unchanged.
+  uint64_t hash = 1469598103934665603ull;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(model.x.data());
+  for (size_t b = 0; b < sizeof(double) * static_cast<size_t>(model.x.size()); ++b)
+    hash = (hash ^ bytes[b]) * 1099511628211ull;
+  state.counters["double_x_hash"] = static_cast<double>(hash >> 24);
   const double steps = static_cast<double>(state.iterations());
   state.counters["nodes"] = model.num_elements();
   state.counters["N"] = N;

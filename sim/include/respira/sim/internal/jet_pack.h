@@ -40,6 +40,10 @@ bool TangentsAreZero(const std::vector<T>& values) {
   return true;
 }
 
+// The kernels call these in long chains; GCC declines to inline the larger
+// ones (N = 4, 8) and then passes every JetPack through memory.
+#define RESPIRA_JET_INLINE inline __attribute__((always_inline))
+
 template <int N>
 struct JetPack {
   Pack a;
@@ -51,50 +55,71 @@ struct JetPack {
   JetPack(const Pack& s) : a(s) {  // NOLINT: constant lanes
     for (Pack& t : v) t = Pack(0.0);
   }
-  JetPack operator+(const JetPack& o) const {
+  RESPIRA_JET_INLINE JetPack operator+(const JetPack& o) const {
     JetPack r;
     r.a = a + o.a;
     for (int s = 0; s < N; ++s) r.v[s] = v[s] + o.v[s];
     return r;
   }
-  JetPack operator-(const JetPack& o) const {
+  RESPIRA_JET_INLINE JetPack operator-(const JetPack& o) const {
     JetPack r;
     r.a = a - o.a;
     for (int s = 0; s < N; ++s) r.v[s] = v[s] - o.v[s];
     return r;
   }
-  JetPack operator*(const JetPack& o) const {
+  RESPIRA_JET_INLINE JetPack operator*(const JetPack& o) const {
     JetPack r;
     r.a = a * o.a;
     for (int s = 0; s < N; ++s) r.v[s] = a * o.v[s] + v[s] * o.a;
     return r;
   }
   // By constant lanes (rest data): no tangent of the factor.
-  JetPack operator*(const Pack& c) const {
+  RESPIRA_JET_INLINE JetPack operator*(const Pack& c) const {
     JetPack r;
     r.a = a * c;
     for (int s = 0; s < N; ++s) r.v[s] = v[s] * c;
     return r;
   }
-  JetPack operator/(const JetPack& o) const {
+  RESPIRA_JET_INLINE JetPack operator/(const JetPack& o) const {
     const Pack inv = Pack(1.0) / o.a;
     JetPack r;
     r.a = a * inv;
     for (int s = 0; s < N; ++s) r.v[s] = (v[s] - r.a * o.v[s]) * inv;
     return r;
   }
-  JetPack& operator+=(const JetPack& o) { return *this = *this + o; }
-  JetPack& operator-=(const JetPack& o) { return *this = *this - o; }
+  RESPIRA_JET_INLINE JetPack& operator+=(const JetPack& o) { return *this = *this + o; }
+  RESPIRA_JET_INLINE JetPack& operator-=(const JetPack& o) { return *this = *this - o; }
 };
 
 template <int N>
-JetPack<N> Sqrt(const JetPack<N>& x) {
+RESPIRA_JET_INLINE JetPack<N> Sqrt(const JetPack<N>& x) {
   JetPack<N> r;
   r.a = Sqrt(x.a);
   const Pack h = Pack(1.0) / (Pack(2.0) * r.a);
   for (int s = 0; s < N; ++s) r.v[s] = x.v[s] * h;
   return r;
 }
+
+// S3 of JetPacks: S3's operations (shape_memory.h), forced inline (a call per
+// cross product cost a fifth of the Jet kernel's time). A specialisation, so
+// the double kernels' code, and their results, stay as they are.
+template <int N>
+struct S3<JetPack<N>> {
+  using T = JetPack<N>;
+  T x, y, z;
+  RESPIRA_JET_INLINE S3 operator+(const S3& o) const { return {x + o.x, y + o.y, z + o.z}; }
+  RESPIRA_JET_INLINE S3 operator-(const S3& o) const { return {x - o.x, y - o.y, z - o.z}; }
+  template <typename S>
+  RESPIRA_JET_INLINE S3 operator*(const S& s) const {
+    return {x * s, y * s, z * s};
+  }
+  RESPIRA_JET_INLINE S3& operator+=(const S3& o) { return *this = *this + o; }
+  RESPIRA_JET_INLINE S3& operator-=(const S3& o) { return *this = *this - o; }
+  RESPIRA_JET_INLINE T dot(const S3& o) const { return x * o.x + y * o.y + z * o.z; }
+  RESPIRA_JET_INLINE S3 cross(const S3& o) const {
+    return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x};
+  }
+};
 
 // Lane access, the same for double packs and Jet packs (the kernels' gather
 // and scatter).

@@ -77,8 +77,43 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
     m(1, i) = v.y;
     m(2, i) = v.z;
   };
+  // Jets: kPackLanes faces at a time (internal::JetPack), the rest below.
+  Eigen::Index lane_faces = 0;
+  if constexpr (internal::JetTraits<T>::kIsJet) {
+    using Lane = typename internal::LaneOf<T>::type;
+    using P3 = internal::S3<Lane>;
+    constexpr int L = internal::kPackLanes;
+    const int groups = static_cast<int>(nf / L);
+    lane_faces = Eigen::Index(groups) * L;
+    auto gather = [&](Eigen::Index f0, int corner) {
+      P3 v;
+      for (int i = 0; i < L; ++i) {
+        const Index e = F(f0 + i, corner);
+        internal::SetLane(&v.x, i, x0(0, e));
+        internal::SetLane(&v.y, i, x0(1, e));
+        internal::SetLane(&v.z, i, x0(2, e));
+      }
+      return v;
+    };
+    auto scatter = [&](Eigen::Index f0, int corner, const P3& g) {
+      for (int i = 0; i < L; ++i) {
+        const Eigen::Index col = 3 * (f0 + i) + corner;
+        ws->corner_gradient(0, col) = internal::GetLane<T>(g.x, i);
+        ws->corner_gradient(1, col) = internal::GetLane<T>(g.y, i);
+        ws->corner_gradient(2, col) = internal::GetLane<T>(g.z, i);
+      }
+    };
 #pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int q = 0; q < groups; ++q) {
+      const Eigen::Index f0 = Eigen::Index(q) * L;
+      const P3 a = gather(f0, 0), b = gather(f0, 1), cc = gather(f0, 2);
+      scatter(f0, 0, b.cross(cc));
+      scatter(f0, 1, cc.cross(a));
+      scatter(f0, 2, a.cross(b));
+    }
+  }
+#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
+  for (Eigen::Index f = lane_faces; f < nf; ++f) {
     // 6 grad V at the corners: b x c, c x a, a x b (the 1/6 is applied below).
     const V a = at(x0, F(f, 0)), b = at(x0, F(f, 1)), cc = at(x0, F(f, 2));
     put(ws->corner_gradient, 3 * f, b.cross(cc));
