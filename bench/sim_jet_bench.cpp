@@ -13,33 +13,17 @@
 #include <benchmark/benchmark.h>
 #include <ceres/jet.h>
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <map>
 
-#include "respira/data_io/scene.h"
-#include "respira/phantoms/trunk.h"
+#include "bench_trunk.h"
 #include "respira/sim/simulator.h"
 
 namespace {
 
-double ThreadCpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-const respira::data_io::Scene& TrunkScene(int edge_mm) {
-  static std::map<int, respira::data_io::Scene> scenes;
-  auto it = scenes.find(edge_mm);
-  if (it != scenes.end()) return it->second;
-  respira::phantoms::TrunkOptions options;
-  options.mean_edge_m = edge_mm * 1e-3;
-  return scenes.emplace(edge_mm, respira::phantoms::MakeTrunkPhantom(options).scene.Load()).first->second;
-}
+using respira::bench::ThreadCpuSeconds;
+using respira::bench::TrunkScene;
 
 // Seeds tangent s (of N) on parameters in turn: every field keeps its value.
 template <int N>

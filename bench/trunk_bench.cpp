@@ -10,32 +10,15 @@
 // Arguments: mean edge in mm (10 = default trunk, 20 = coarse).
 #include <benchmark/benchmark.h>
 
-#include <time.h>
-
 #include <chrono>
-#include <map>
 
-#include "respira/data_io/scene.h"
-#include "respira/phantoms/trunk.h"
+#include "bench_trunk.h"
 #include "respira/sim/simulator.h"
 
 namespace {
 
-double ThreadCpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-// The scene for a mean edge of `edge_mm`, built once per process.
-const respira::data_io::Scene& TrunkScene(int edge_mm) {
-  static std::map<int, respira::data_io::Scene> scenes;
-  auto it = scenes.find(edge_mm);
-  if (it != scenes.end()) return it->second;
-  respira::phantoms::TrunkOptions options;
-  options.mean_edge_m = edge_mm * 1e-3;
-  return scenes.emplace(edge_mm, respira::phantoms::MakeTrunkPhantom(options).scene.Load()).first->second;
-}
+using respira::bench::ThreadCpuSeconds;
+using respira::bench::TrunkScene;
 
 void BM_TrunkStep(benchmark::State& state) {
   const respira::data_io::Scene& scene = TrunkScene(static_cast<int>(state.range(0)));
