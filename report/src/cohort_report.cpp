@@ -243,12 +243,17 @@ ReportSummary BuildCohortReport(const std::string& cohort_dir, const ReportOptio
     const std::vector<double>& v = values_by_parameter[name];
     double mean = NAN, sd = NAN;
     if (!v.empty()) {
-      mean = 0;
-      for (double x : v) mean += x / v.size();
+      // Shifted by the first value: identical values (the same fit on the
+      // same files) give exactly that value and SD 0, which a plain mean
+      // (x/3 + x/3 + x/3 != x in floating point) would not.
+      const double shift = v[0];
+      double d_mean = 0;
+      for (double x : v) d_mean += (x - shift) / static_cast<double>(v.size());
+      mean = shift + d_mean;
       if (v.size() > 1) {
         double ss = 0;
-        for (double x : v) ss += (x - mean) * (x - mean);
-        sd = std::sqrt(ss / (v.size() - 1));
+        for (double x : v) ss += (x - shift - d_mean) * (x - shift - d_mean);
+        sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
       }
     }
     parameter_summary.push_back(

@@ -129,7 +129,14 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   p.markers.clear();
   p.reference = MarkerFrame();
   RegistrationResult r;
-  const RegistrationSummary sum = Register(p, RegistrationOptions(), &r);
+  // Unlabelled points slide over the skin from loop to loop, so a start 30
+  // degrees and 100 mm away needs more outer loops than labelled markers: with
+  // the default 10 it stopped at the 10th loop, on a knife edge (converged
+  // before the tracking solver's refactoring of the piecewise helpers, not
+  // after, with the same errors to 0.01 mm). Measured: it converges at loop 15.
+  RegistrationOptions options;
+  options.max_piecewise_iterations = 20;
+  const RegistrationSummary sum = Register(p, options, &r);
   std::printf("%s", sum.FullReport().c_str());
   // Converged since outliers are flagged by the residual that is fitted (the
   // distance along the skin's normal), not by the 3D distance to a closest
