@@ -39,17 +39,10 @@ Matrix3X<double> Perturbed(const Model<double>& m, double sigma_m, unsigned seed
 template <typename T>
 T StiffenedEnergy(const Region<T>& r, const Matrix3X<T>& x) {
   const ShapeMemory<T>& sm = r.memory;
-  T e = T(0);
-  for (size_t l = 0; l < r.elements.size(); ++l) {
-    const int b = sm.ring_offset[l], n = sm.ring_offset[l + 1] - b;
-    Matrix3X<T> Q(3, n);
-    for (int j = 0; j < n; ++j) Q.col(j) = x.col(sm.ring[b + j]);
-    const Vec3<T> t = ShapeMemoryTarget(Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l]);
-    const T s = (Vec3<T>(x.col(r.elements[l])) - t).squaredNorm();
+  return testing::SumOverShapeMemoryNodes(r, x, [&](size_t l, const T& s) {
     const T l2 = T(sm.ring_radius_m[l] * sm.ring_radius_m[l]);
-    e += T(0.5) * sm.k_elasticity_N_per_m * (s + s * s / (T(2) * sm.stiffening_strain * sm.stiffening_strain * l2));
-  }
-  return e;
+    return T(0.5) * sm.k_elasticity_N_per_m * (s + s * s / (T(2) * sm.stiffening_strain * sm.stiffening_strain * l2));
+  });
 }
 
 TEST(ShapeMemoryStiffening, KernelFollowsItsFormula) {

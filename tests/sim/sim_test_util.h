@@ -50,9 +50,10 @@ inline Model<double> ElasticSphere(const SphereSpec& s, ModelBuilder* builder_ou
   return m;
 }
 
-// E = 1/2 k sum |P_i - T_i|^2 of one region (J).
-template <typename T>
-T ShapeMemoryEnergy(const Region<T>& r, const Matrix3X<T>& x) {
+// sum over the region's nodes l of node_energy(l, |P_l - T_l|^2), with T_l
+// from ShapeMemoryTarget (J).
+template <typename T, typename NodeEnergy>
+T SumOverShapeMemoryNodes(const Region<T>& r, const Matrix3X<T>& x, NodeEnergy node_energy) {
   const ShapeMemory<T>& sm = r.memory;
   T e = T(0);
   for (size_t l = 0; l < r.elements.size(); ++l) {
@@ -60,9 +61,15 @@ T ShapeMemoryEnergy(const Region<T>& r, const Matrix3X<T>& x) {
     Matrix3X<T> Q(3, n);
     for (int j = 0; j < n; ++j) Q.col(j) = x.col(sm.ring[b + j]);
     const Vec3<T> t = ShapeMemoryTarget(Q, sm.ring_closed[l] != 0, sm.alpha_m[l], sm.beta_m[l], sm.gamma_m[l]);
-    e += T(0.5) * sm.k_elasticity_N_per_m * (Vec3<T>(x.col(r.elements[l])) - t).squaredNorm();
+    e += node_energy(l, (Vec3<T>(x.col(r.elements[l])) - t).squaredNorm());
   }
   return e;
+}
+
+// E = 1/2 k sum |P_i - T_i|^2 of one region (J).
+template <typename T>
+T ShapeMemoryEnergy(const Region<T>& r, const Matrix3X<T>& x) {
+  return SumOverShapeMemoryNodes(r, x, [&](size_t, const T& s) { return T(0.5) * r.memory.k_elasticity_N_per_m * s; });
 }
 
 // Elastic (shape-memory) forces only, at positions x.
