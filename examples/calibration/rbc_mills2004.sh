@@ -22,7 +22,7 @@ forces=$(awk 'NF { printf "%s%s", (n++ ? "," : ""), $1 + 0 }' "$table")
 rm -f "$out/rbc_mills2004/scene.json" "$out/rbc_mills2004/cell.ply" "$out/rbc_mills2004/protocol.json"
 "$respira" phantom rbc --quiet --out "$out/rbc_mills2004" --nodes 162 --force-pN "$forces" --bead-diameter-um 4 \
   --hold-s $HOLD --ramp-s $RAMP --diameter-m 7.74e-6 --mass-kg 1e-7 --damping-N-s-per-m 3e-8 \
-  --k-elasticity-N-per-m 3e-4 --stiffening-strain 0.3
+  --k-elasticity-N-per-m 1e-5 --membrane-youngs-modulus-times-thickness-N-per-m 2e-5 --membrane-poisson-ratio 0.5
 
 # One row per force level, at the end of its plateau: the measured mean
 # diameter and, as sigma, half its error bar (columns: force pN, D_T, D_A,

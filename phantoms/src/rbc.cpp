@@ -25,6 +25,11 @@ bool RbcOptions::IsValid(std::string* error) const {
         Require(positive(k_elasticity_N_per_m), "k_elasticity_N_per_m", "must be positive and finite");
         Require(stiffening_strain >= 0 && std::isfinite(stiffening_strain), "stiffening_strain",
                 "must be >= 0 (0: linear shape memory) and finite");
+        Require(membrane_youngs_modulus_times_thickness_N_per_m >= 0 &&
+                    std::isfinite(membrane_youngs_modulus_times_thickness_N_per_m),
+                "membrane_youngs_modulus_times_thickness_N_per_m", "must be >= 0 (0: no membrane) and finite");
+        Require(membrane_poisson_ratio > -1 && membrane_poisson_ratio <= 0.5, "membrane_poisson_ratio",
+                "must be in (-1, 0.5]");
         // A bead wider than the cell would hold it all: no stretching.
         Require(positive(bead_diameter_m) && bead_diameter_m < diameter_m, "bead_diameter_m",
                 "must be positive and less than the cell's diameter");
@@ -81,6 +86,10 @@ PhantomScene MakeRbcPhantom(const RbcOptions& a) {
   Json s = SceneHeader("", duration_s, Eigen::Vector3d::Zero(), false);
   Json cell = ElasticRegion("cell", mesh, a.mass_kg, a.k_elasticity_N_per_m, a.damping_N_s_per_m, true);
   if (a.stiffening_strain > 0) cell["stiffening_strain"] = a.stiffening_strain;
+  if (a.membrane_youngs_modulus_times_thickness_N_per_m > 0)
+    cell["membrane"] = O{{"youngs_modulus_times_thickness_N_per_m", a.membrane_youngs_modulus_times_thickness_N_per_m},
+                         {"poisson_ratio", a.membrane_poisson_ratio},
+                         {"bending_modulus_N_m", 0.0}};
   s["regions"] = Json::array({cell});
   s["compartments"] = Json::array({Compartment("cell", {"cell"})});
   s["loads"] = Json::array({tweezer("tweezer_plus", 1.0), tweezer("tweezer_minus", -1.0)});

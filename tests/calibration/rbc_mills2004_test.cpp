@@ -111,14 +111,16 @@ TEST(RbcMills2004, SigmaColumnGivesEachRowItsErrorBarAndRejectsNonPositiveOnes) 
 }
 
 // The issue's bar is an RMS diameter error <= 0.6 um over the table with
-// every diameter inside its error bar. The stiffened shape memory reaches it
-// for the 13 axial diameters (measured: RMS 0.30 um, all inside; the linear
-// law: see examples/calibration/README.md), not for the transverse ones: the
-// shape memory has no in-plane area elasticity, so the stretched cell hardly
-// narrows (7.74 -> 7.3 um at 193 pN against the measured 4.26 um; RMS
-// 2.1 um, 12 of 13 outside). That needs a membrane law (issue 12); it is not
-// asserted here.
-TEST(RbcMills2004, FitFollowsTheAxialDiametersWithinTheirErrorBars) {
+// every diameter inside its error bar. A shape memory alone cannot reach it:
+// the linear law misses the axial curve (k alone: RMS 1.56 um, 8 of 13
+// outside), and even strain-stiffened (k(e) = k (1 + (e/e0)^2): axial RMS
+// 0.30 um) the cell hardly narrows (7.74 -> 7.3 um at 193 pN against the
+// measured 4.26 um; transverse RMS 2.1 um), since nothing in it holds the
+// membrane's area. The membrane law (sim/membrane.h) has in-plane shear and
+// area elasticity: with Poisson ratio 0.5 and a weak shape memory keeping the
+// mesh regular, its one modulus Et fits both diameters (examples/calibration/
+// README.md).
+TEST(RbcMills2004, FitFollowsBothDiametersWithinTheirErrorBars) {
   const std::string dir = TempDir("rbc_fit");
   std::string out;
   const int rc = respira::testing::RunRespira(
@@ -126,20 +128,23 @@ TEST(RbcMills2004, FitFollowsTheAxialDiametersWithinTheirErrorBars) {
   ASSERT_EQ(rc, 0) << out;
   const Json c = Json::parse(Slurp(fs::path(dir) / "fit" / "calibration.json"));
   EXPECT_TRUE(c.at("converged").get<bool>()) << c.at("message");
-  ASSERT_EQ(c.at("parameters").size(), 2u);
-  for (const Json& p : c.at("parameters")) {
-    EXPECT_TRUE(p.at("identifiable").get<bool>()) << p.at("name");
-    EXPECT_FALSE(p.at("at_bound").get<bool>()) << p.at("name");
-  }
-  // Measured: k = 1.21e-4 N/m, e0 = 0.086 (the same from other starts).
-  EXPECT_NEAR(c["parameters"][0]["value"].get<double>(), 1.21e-4, 0.05e-4);
-  EXPECT_NEAR(c["parameters"][1]["value"].get<double>(), 0.086, 0.004);
+  ASSERT_EQ(c.at("parameters").size(), 1u);
+  const Json& et = c["parameters"][0];
+  EXPECT_TRUE(et.at("identifiable").get<bool>());
+  EXPECT_FALSE(et.at("at_bound").get<bool>());
+  // Measured: Et = 7.13e-6 N/m (standard error 1.1e-6), i.e. a shear modulus
+  // Et / (2 (1 + nu)) = 2.4 uN/m, within the range reported for red cells
+  // (about 2-12 uN/m; Mills et al. 2004: 5.3 uN/m with a hyperelastic law).
+  EXPECT_NEAR(et["value"].get<double>(), 7.13e-6, 0.1e-6);
+  EXPECT_LE(et["ci95"][0].get<double>(), 7.13e-6);
+  EXPECT_GE(et["ci95"][1].get<double>(), 7.13e-6);
 
   // Both items: rows [time_s, measured, simulated], one per force level.
   const std::vector<Level> table = Table();
   const Json& data = c.at("data");
   ASSERT_EQ(data.size(), 2u);
-  double rms_m[2];
+  const char* name[2] = {"axial", "transverse"};
+  double ss_all = 0;
   for (int item = 0; item < 2; ++item) {
     const Json& rows = data[item].at("rows");
     ASSERT_EQ(rows.size(), table.size());
@@ -147,17 +152,14 @@ TEST(RbcMills2004, FitFollowsTheAxialDiametersWithinTheirErrorBars) {
     for (size_t k = 0; k < table.size(); ++k) {
       const double measured = rows[k][1], simulated = rows[k][2];
       EXPECT_NEAR(measured, table[k].mean_m[item], 1e-15);
-      if (item == 0) {
-        EXPECT_GE(simulated, table[k].lo_m[item]) << "axial at " << table[k].force_pN << " pN";
-        EXPECT_LE(simulated, table[k].hi_m[item]) << "axial at " << table[k].force_pN << " pN";
-      }
+      EXPECT_GE(simulated, table[k].lo_m[item]) << name[item] << " at " << table[k].force_pN << " pN";
+      EXPECT_LE(simulated, table[k].hi_m[item]) << name[item] << " at " << table[k].force_pN << " pN";
       ss += (simulated - measured) * (simulated - measured);
     }
-    rms_m[item] = std::sqrt(ss / table.size());
+    ss_all += ss;
+    EXPECT_LE(std::sqrt(ss / table.size()), 0.6e-6) << name[item] << " RMS (measured 0.37 / 0.35 um)";
   }
-  EXPECT_LE(rms_m[0], 0.6e-6) << "axial RMS over the table (measured 0.30 um)";
-  // The transverse gap, as measured (not the issue's bar; see above).
-  EXPECT_NEAR(rms_m[1], 2.12e-6, 0.1e-6) << "transverse RMS: the model hardly narrows";
+  EXPECT_LE(std::sqrt(ss_all / (2 * table.size())), 0.6e-6) << "RMS over the table (measured 0.36 um)";
 
   // Each plateau has settled where the data read it: the fitted run's
   // diameters move less than 10 nm (1% of the smallest error bar) over the

@@ -36,6 +36,12 @@ void AddRbcPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--stiffening-strain", a->o.stiffening_strain,
                   "Strain stiffening of the shape memory, e0 of k(e) = k (1 + (e/e0)^2); 0: linear")
       ->capture_default_str();
+  cmd->add_option("--membrane-youngs-modulus-times-thickness-N-per-m",
+                  a->o.membrane_youngs_modulus_times_thickness_N_per_m,
+                  "Membrane law beside the shape memory: surface Young's modulus times thickness (N/m); 0: none")
+      ->capture_default_str();
+  cmd->add_option("--membrane-poisson-ratio", a->o.membrane_poisson_ratio, "Poisson ratio of the membrane law")
+      ->capture_default_str();
   // Micrometres on the command line, as bead sizes are quoted; metres inside.
   auto* bead = cmd->add_option_function<double>(
       "--bead-diameter-um", [a](double um) { a->o.bead_diameter_m = um * 1e-6; },

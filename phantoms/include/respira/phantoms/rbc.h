@@ -41,6 +41,12 @@ struct RbcOptions {
   // Strain stiffening of the shape memory (scene key stiffening_strain,
   // sim/shape_memory_stiffening.h): k(e) = k (1 + (e / e0)^2); 0: linear.
   double stiffening_strain = 0.0;
+  // A membrane law beside the shape memory (scene key "membrane",
+  // sim/membrane.h): surface Young's modulus times thickness (N/m) and
+  // Poisson ratio; 0: none. Its in-plane shear and area elasticity is what
+  // makes a stretched cell narrow (Mills et al. 2004).
+  double membrane_youngs_modulus_times_thickness_N_per_m = 0.0;
+  double membrane_poisson_ratio = 0.5;
   double bead_diameter_m = 4e-6;  // contact patch diameter (a bead's), m
   double damping_N_s_per_m = 2.5e-7;                      // per node
   double hold_s = 0.3;                                    // plateau of each level
