@@ -124,15 +124,11 @@ TEST(ShapeMemoryStiffening, NoNetForceOrTorqueAndLinearLawInTheLimit) {
   const Model<double> m = StiffSphere(0.1);
   const Matrix3X<double> x = Perturbed(m, 0.005, 8);
   const Matrix3X<double> f = ElasticForces(m, x);
-  Eigen::Vector3d net = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
-  for (Eigen::Index i = 0; i < x.cols(); ++i) {
-    net += f.col(i);
-    torque += x.col(i).cross(f.col(i));
-  }
+  const testing::NetForceTorque net = testing::NetForceAndTorque(x, f);
   const double scale = f.cwiseAbs().maxCoeff();
   ASSERT_GT(scale, 1e-3);
-  EXPECT_LT(net.norm(), 1e-12 * scale * x.cols());
-  EXPECT_LT(torque.norm(), 1e-12 * scale * 0.05 * x.cols());
+  EXPECT_LT(net.force.norm(), 1e-12 * scale * x.cols());
+  EXPECT_LT(net.torque.norm(), 1e-12 * scale * 0.05 * x.cols());
   // e0 = 1e6: k(e) - k ~ k e^2 / e0^2 ~ 1e-12 k.
   const Matrix3X<double> f_big = ElasticForces(StiffSphere(1e6), x);
   const Matrix3X<double> f_linear = ElasticForces(StiffSphere(0.0), x);

@@ -73,15 +73,11 @@ TEST(ShapeMemory, NoNetForceOrTorqueOnRandomDeformations) {
       Matrix3X<double> x = m.x;
       for (Eigen::Index i = 0; i < x.cols(); ++i) x.col(i) += Eigen::Vector3d(n(rng), n(rng), n(rng));
       const Matrix3X<double> f = ElasticForces(m, x);
-      Eigen::Vector3d net = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
-      for (Eigen::Index i = 0; i < x.cols(); ++i) {
-        net += f.col(i);
-        torque += x.col(i).cross(f.col(i));
-      }
+      const testing::NetForceTorque net = testing::NetForceAndTorque(x, f);
       const double scale = f.cwiseAbs().maxCoeff();
       ASSERT_GT(scale, 1e-3);
-      EXPECT_LT(net.norm(), 1e-12 * scale * x.cols()) << "seed " << seed << " trial " << trial;
-      EXPECT_LT(torque.norm(), 1e-12 * scale * 0.05 * x.cols()) << "seed " << seed << " trial " << trial;
+      EXPECT_LT(net.force.norm(), 1e-12 * scale * x.cols()) << "seed " << seed << " trial " << trial;
+      EXPECT_LT(net.torque.norm(), 1e-12 * scale * 0.05 * x.cols()) << "seed " << seed << " trial " << trial;
     }
   }
 }

@@ -129,4 +129,19 @@ void CutMesh(const Eigen::MatrixX3d& V, const MatrixX3i& F, Keep keep, Eigen::Ma
     for (int k = 0; k < 3; ++k) (*Fo)(f, k) = map[faces[f][k]];
 }
 
+// The net force sum_i f_i (N) and the net torque about the origin
+// sum_i x_i x f_i (N m) of a force field f on positions x (3 by n each).
+struct NetForceTorque {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  Eigen::Vector3d torque = Eigen::Vector3d::Zero();
+};
+inline NetForceTorque NetForceAndTorque(const Matrix3X<double>& x, const Matrix3X<double>& f) {
+  NetForceTorque n;
+  for (Eigen::Index i = 0; i < x.cols(); ++i) {
+    n.force += f.col(i);
+    n.torque += x.col(i).cross(f.col(i));
+  }
+  return n;
+}
+
 }  // namespace respira::sim::testing
