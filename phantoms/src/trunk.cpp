@@ -14,6 +14,7 @@
 #include "respira/phantoms/trunk_shapes.h"
 #include "respira/sim/geometry.h"
 #include "scene_json.h"
+#include "trunk_membrane.h"
 
 namespace respira::phantoms {
 
@@ -51,6 +52,19 @@ int NearestVertex(const Eigen::MatrixX3d& V, const Eigen::Vector3d& p) {
 
 }  // namespace
 
+const char* TrunkTissueName(TrunkTissue tissue) {
+  return tissue == TrunkTissue::kMembrane ? "membrane" : "shape_memory";
+}
+
+bool ParseTrunkTissue(const std::string& text, TrunkTissue* tissue) {
+  for (TrunkTissue t : {TrunkTissue::kShapeMemory, TrunkTissue::kMembrane})
+    if (text == TrunkTissueName(t)) {
+      *tissue = t;
+      return true;
+    }
+  return false;
+}
+
 const TrunkLandmark& TrunkAnatomy::Landmark(const std::string& name) const {
   for (const TrunkLandmark& l : landmarks)
     if (l.name == name) return l;
@@ -80,7 +94,13 @@ bool TrunkOptions::IsValid(std::string* error) const {
               {"sternum_link_k_N_per_m", sternum_link_k_N_per_m},
               {"rim_link_k_N_per_m", rim_link_k_N_per_m},
               {"tendon_k_N_per_m", tendon_k_N_per_m},
-              {"wall_k_N_per_m", wall_k_N_per_m}})
+              {"wall_k_N_per_m", wall_k_N_per_m},
+              {"diaphragm_youngs_modulus_times_thickness_N_per_m", diaphragm_youngs_modulus_times_thickness_N_per_m},
+              {"abdomen_youngs_modulus_times_thickness_N_per_m", abdomen_youngs_modulus_times_thickness_N_per_m},
+              {"diaphragm_bending_modulus_N_m", diaphragm_bending_modulus_N_m},
+              {"abdomen_bending_modulus_N_m", abdomen_bending_modulus_N_m},
+              {"diaphragm_active_tension_N_per_m", diaphragm_active_tension_N_per_m},
+              {"rim_link_k_N_per_m2", rim_link_k_N_per_m2}})
           Require(k >= 0 && std::isfinite(k), option, "a stiffness must be finite and >= 0 (N/m)");
         // Plausible human trunks (the rib ends stand 3 cm off the midline, so a
         // narrower cage has no room for them).
@@ -92,6 +112,8 @@ bool TrunkOptions::IsValid(std::string* error) const {
           std::snprintf(range, sizeof range, "must be in [%g, %g] m", lo, hi);
           Require(value >= lo && value <= hi, option, range);
         }
+        Require(membrane_poisson_ratio > -1 && membrane_poisson_ratio <= 0.5, "membrane_poisson_ratio",
+                "must be in (-1, 0.5]");
         Require(ribs >= 2 && ribs <= 24, "ribs", "the number of rib pairs must be in 2..24");
         Require(mean_edge_m <= 0.1 * depth_m, "mean_edge_m",
                 "the mean edge must not exceed a tenth of the depth");
@@ -228,14 +250,48 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   activation.contraction_s = a.contraction_s;
   activation.relaxation_s = a.relaxation_s;
   activation.peak = a.activation_peak;
-  regions.push_back(MuscularRegion("diaphragm", scene.Mesh("diaphragm", Vd, Fd2), dome_mass,
-                                   a.diaphragm_k_elasticity_N_per_m, cavity_damping, false,
-                                   FibreRims(rim, apex_ring), a.diaphragm_k_N_per_m, 0.7, a.max_contraction,
-                                   activation));
-  regions.push_back(ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), abdomen_mass,
-                                  a.abdomen_k_N_per_m, cavity_damping));
+  const bool membrane = a.tissue == TrunkTissue::kMembrane;
+  const double min_abs_cos = 0.7;
+  const Json dome_mesh = scene.Mesh("diaphragm", Vd, Fd2);
+  if (membrane) {
+    // Every stiffness per unit area or length (trunk_membrane.h), on the
+    // mesh as stored (float32).
+    const double k_segment =
+        ContractionSegmentStiffness(scene.V("diaphragm"), Fd2, rim, apex_ring, min_abs_cos, a.max_contraction,
+                                    a.diaphragm_active_tension_N_per_m);
+    // The cavity's mass (wall and contents) spread evenly over its area: the
+    // liver and the stomach lie under the dome and move with it, as the
+    // other contents move with the abdominal wall, and the medium's damping
+    // is already even per node. (The dome's own 0.3 kg alone made its
+    // in-plane waves the explicit step's limit.)
+    const double dome_area_m2 = sim::MeshArea(Vd, Fd2), abdomen_area_m2 = sim::MeshArea(Va, Fa2);
+    const double dome_kg = (dome_mass + abdomen_mass) * dome_area_m2 / (dome_area_m2 + abdomen_area_m2);
+    Json dome = MuscularRegion("diaphragm", dome_mesh, dome_kg, 0.0, cavity_damping, false,
+                               FibreRims(rim, apex_ring), k_segment, min_abs_cos, a.max_contraction, activation);
+    dome["membrane"] = TrunkMembrane(a.diaphragm_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
+                                     a.diaphragm_bending_modulus_N_m);
+    regions.push_back(dome);
+    Json abdomen = ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), dome_mass + abdomen_mass - dome_kg, 0.0,
+                                 cavity_damping);
+    abdomen["membrane"] = TrunkMembrane(a.abdomen_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
+                                        a.abdomen_bending_modulus_N_m);
+    regions.push_back(abdomen);
+  } else {
+    regions.push_back(MuscularRegion("diaphragm", dome_mesh, dome_mass, a.diaphragm_k_elasticity_N_per_m,
+                                     cavity_damping, false, FibreRims(rim, apex_ring), a.diaphragm_k_N_per_m,
+                                     min_abs_cos, a.max_contraction, activation));
+    regions.push_back(ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), abdomen_mass,
+                                    a.abdomen_k_N_per_m, cavity_damping));
+  }
+  // Membrane tissue: each rim link's share of the rim's stiffness per metre.
+  std::vector<double> rim_k(rim.size(), a.rim_link_k_N_per_m);
+  if (membrane) {
+    rim_k = RimLengthShares(Vd, Fd2, rim);
+    for (double& k : rim_k) k *= a.rim_link_k_N_per_m2;
+  }
   // Rim links: each rim vertex to the nearest rib (by its vertices).
-  for (int v : rim) {
+  for (size_t n = 0; n < rim.size(); ++n) {
+    const int v = rim[n];
     double best = 1e300;
     int best_r = 0;
     for (size_t r = 0; r < rib_V.size(); ++r) {
@@ -246,7 +302,7 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
       }
     }
     links.push_back(
-        Link("rim_" + std::to_string(v), "diaphragm", v, rib_region[best_r], a.rim_link_k_N_per_m));
+        Link("rim_" + std::to_string(v), "diaphragm", v, rib_region[best_r], rim_k[n]));
   }
   // The central tendon hangs from the mediastinum (pericardium): a fixed
   // rigid box 6 cm above the apex, elastic links from the apex ring to it.
@@ -267,7 +323,9 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
     sim::MakeIcosphere(2, ball_r, Eigen::Vector3d(0, 0, z_top - 0.04 - ball_r), &Vb, &Fb);
     AppendMesh(Vb, Fb, &V, &F);
     regions.push_back(RigidRegion("mediastinum", scene.Mesh("mediastinum", V, F), 0.5, true));
-    for (int v : apex_ring)
+    // Membrane tissue: no tendon links (no spring anchored in space); the
+    // box stays as a surface for the lung layer to follow.
+    for (int v : membrane ? std::vector<int>() : apex_ring)
       links.push_back(Link("tendon_" + std::to_string(v), "diaphragm", v, "mediastinum",
                            a.tendon_k_N_per_m / static_cast<double>(apex_ring.size())));
   }
@@ -288,10 +346,13 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
     else
       wall.push_back(i);
   }
-  Json loads = Json::array({O{{"type", "laf"},
-                              {"name", "abdominal_wall"},
-                              {"elements", Vertices("abdomen", wall)},
-                              {"total_k_N_per_m", a.wall_k_N_per_m}}});
+  // Membrane tissue: no wall LAFs; the wall recoils by its own elasticity.
+  Json loads = Json::array();
+  if (!membrane)
+    loads.push_back(O{{"type", "laf"},
+                      {"name", "abdominal_wall"},
+                      {"elements", Vertices("abdomen", wall)},
+                      {"total_k_N_per_m", a.wall_k_N_per_m}});
   Json constraints =
       Json::array({FixedConstraint("pelvic_floor", BelowZ("abdomen", z_pelvis + 0.03)),
                    FixedConstraint("posterior_abdominal_wall", Vertices("abdomen", posterior))});
@@ -373,10 +434,15 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
     description << " Lung mechanics (lung_mechanics): P_pl = -R Q - (V - V0) / C_L on the lung layer, passed to "
                    "the ribs, the diaphragm and the mediastinum, which are pre-stressed against the rest pleural "
                    "pressure.";
+  if (membrane)
+    description << " Tissue membrane: the diaphragm (Et " << a.diaphragm_youngs_modulus_times_thickness_N_per_m
+                << " N/m) and the abdomen (Et " << a.abdomen_youngs_modulus_times_thickness_N_per_m
+                << " N/m) on the membrane law, contraction and rim links per unit area and length, no wall LAFs "
+                   "and no tendon links.";
   Json s = SceneHeader(description.str(), a.duration_s, GravityOf(a.posture), true);
   s["regions"] = regions;
   s["compartments"] = Json::array({Compartment("abdomen_compartment", {"diaphragm", "abdomen"})});
-  s["loads"] = loads;
+  if (!loads.empty()) s["loads"] = loads;
   s["constraints"] = constraints;
   s["joints"] = joints;
   s["links"] = links;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "commands/phantom/phantom.h"
+#include "respira/data_io/error.h"
 
 namespace respira::apps::phantom {
 
@@ -13,10 +14,12 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   struct Args {
     std::string out;
     std::string posture;
+    std::string tissue;
     phantoms::TrunkOptions o;
   };
   auto a = std::make_shared<Args>();
   a->posture = phantoms::PostureName(a->o.posture);
+  a->tissue = phantoms::TrunkTissueName(a->o.tissue);
   auto* cmd = phantom.add_subcommand("trunk",
                                      "The generic trunk (the source paper's Figure 4): fixed spine, hinged "
                                      "rigid ribs tied to a sternum, muscular "
@@ -72,6 +75,35 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--damping-time-s", a->o.damping_time_s,
                   "Viscous time constant m_i / c_i of the medium (s)")
       ->capture_default_str();
+  cmd->add_option("--tissue", a->tissue,
+                  "Tissue law of the diaphragm and the abdomen: shape_memory (the paper's model) or membrane "
+                  "(physical moduli, stiffnesses per unit length and area, no springs anchored in space)")
+      ->capture_default_str();
+  cmd->add_option("--diaphragm-youngs-modulus-times-thickness-N-per-m",
+                  a->o.diaphragm_youngs_modulus_times_thickness_N_per_m,
+                  "With --tissue membrane: the dome's surface Young's modulus Et (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--abdomen-youngs-modulus-times-thickness-N-per-m",
+                  a->o.abdomen_youngs_modulus_times_thickness_N_per_m,
+                  "With --tissue membrane: the abdominal wall's surface Young's modulus Et (N/m)")
+      ->capture_default_str();
+  cmd->add_option("--membrane-poisson-ratio", a->o.membrane_poisson_ratio,
+                  "With --tissue membrane: the Poisson ratio of both membranes")
+      ->capture_default_str();
+  cmd->add_option("--diaphragm-bending-modulus-N-m", a->o.diaphragm_bending_modulus_N_m,
+                  "With --tissue membrane: the dome's bending modulus D (N m)")
+      ->capture_default_str();
+  cmd->add_option("--abdomen-bending-modulus-N-m", a->o.abdomen_bending_modulus_N_m,
+                  "With --tissue membrane: the abdominal wall's bending modulus D (N m)")
+      ->capture_default_str();
+  cmd->add_option("--diaphragm-active-tension-N-per-m", a->o.diaphragm_active_tension_N_per_m,
+                  "With --tissue membrane: the contraction's tension per unit fibre strain at full activation "
+                  "(N/m), split over the fibre segments by their rest lengths and the dome's area")
+      ->capture_default_str();
+  cmd->add_option("--rim-link-k-N-per-m2", a->o.rim_link_k_N_per_m2,
+                  "With --tissue membrane: the stiffness of the dome rim's attachment to the ribs per metre of "
+                  "rim (N/m^2), split over the rim links by their share of the rim's length")
+      ->capture_default_str();
   cmd->add_flag("--lung-mechanics", a->o.lung_mechanics,
                "Give the lungs their own pressure: P_pl = -R Q - (V - V0) / C_L on the ribs and the diaphragm "
                "(off by default)");
@@ -90,6 +122,8 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       a->o.posture = PostureOption(a->posture);
+      if (!phantoms::ParseTrunkTissue(a->tissue, &a->o.tissue))
+        throw data_io::IoError("--tissue", "", "expected shape_memory or membrane, got '" + a->tissue + "'");
       a->o.progress = TerminalProgress("phantom trunk");
       return RunPhantom(a->out,
                         [a](const std::string& dir) { return phantoms::WriteTrunkPhantom(a->o, dir).scene; });

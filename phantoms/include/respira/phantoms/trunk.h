@@ -53,6 +53,26 @@
 
 namespace respira::phantoms {
 
+// The tissue law of the diaphragm and the abdomen.
+//  - kShapeMemory (default): the source paper's model as measured above:
+//    local shape memory per node, contraction stiffness per fibre segment,
+//    rim links per vertex, the abdominal wall held by LAFs towards fixed
+//    world points and the apex ring by links to the fixed mediastinum.
+//  - kMembrane (issue 12 item 2): both on the membrane law (sim/membrane.h)
+//    with physical moduli and no shape memory; the contraction given as an
+//    active tension per unit fibre strain (N/m) and the rim attachment as a
+//    stiffness per metre of rim (N/m^2), both turned into per-segment and
+//    per-link stiffnesses from the mesh so that the model does not change
+//    with it; no spring anchored in space (no wall LAFs, no tendon links):
+//    the abdominal wall recoils by its own elasticity between the fixed
+//    pelvic floor, the fixed posterior wall (lumbar spine) and the rim on
+//    the ribs, and the dome by its own elasticity between its rim and the
+//    abdominal pressure. Measured: see docs/PHYSIOLOGY.md.
+enum class TrunkTissue { kShapeMemory, kMembrane };
+const char* TrunkTissueName(TrunkTissue tissue);  // "shape_memory", "membrane"
+// false for another text.
+bool ParseTrunkTissue(const std::string& text, TrunkTissue* tissue);
+
 struct TrunkOptions {
   double height_m = 0.6;      // pelvic floor to the top of the rib cage, [0.3, 1.2]
   double width_m = 0.32;      // lateral extent of the lowest ribs, [0.15, 0.6]
@@ -74,6 +94,18 @@ struct TrunkOptions {
   double tendon_k_N_per_m = 2.3;           // all central tendon links together
   double wall_k_N_per_m = 3000.0;          // all abdominal wall LAFs together
   double damping_time_s = 0.2;
+  TrunkTissue tissue = TrunkTissue::kShapeMemory;
+  // With tissue kMembrane (the k_*, tendon and wall options above, except
+  // sternum_link_k_N_per_m, are then unused). Moduli (why these: trunk_membrane.cpp):
+  double diaphragm_youngs_modulus_times_thickness_N_per_m = 1000.0;  // Et of the dome, N/m
+  double abdomen_youngs_modulus_times_thickness_N_per_m = 500.0;     // Et of the abdominal wall, N/m
+  double membrane_poisson_ratio = 0.45;                              // nu of both, in (-1, 0.5]
+  double diaphragm_bending_modulus_N_m = 1e-3;                       // D of the dome
+  double abdomen_bending_modulus_N_m = 1e-3;                         // D of the abdominal wall
+  // The contraction's tension per unit fibre strain at full activation
+  // (N/m, like Et): per segment k = K A / sum L0^2 (trunk_membrane.h).
+  double diaphragm_active_tension_N_per_m = 2000.0;
+  double rim_link_k_N_per_m2 = 5e4;  // the rim's attachment to the ribs per metre of rim
   // Lungs with their own pressure (sim/.../lung.h, issue 12 item 3): off by
   // default this session, so the calibration and demo numbers stay. On: the
   // lung layer gets the law P_pl = -R Q - (V - V0) / C_L with C_L 0.2 L/cmH2O,
