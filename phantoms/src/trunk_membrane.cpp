@@ -1,4 +1,35 @@
 // The trunk's membrane tissue: see trunk_membrane.h.
+//
+// Why the default moduli (TrunkOptions, --tissue membrane):
+//  - abdominal wall Et 1500 N/m: transverse Young's modulus about 50 kPa at
+//    physiological strains (Foerstemann et al. 2011, J Biomech, "Forces and
+//    deformations of the abdominal wall": 50 kPa transverse, 20 kPa
+//    longitudinal at about 6% strain) times a 20-30 mm wall; the brief's
+//    50-100 kPa times 15-20 mm gives 750-2000 N/m.
+//  - dome Et 1000 N/m: E 0.3 MPa times t 3.3 mm, below the brief's 0.5-1
+//    MPa: the passive canine costal muscle is much softer along its fibres
+//    (about 60 g/cm = 59 N/m at 0.7 strain, Boriek et al. 2000, J Appl
+//    Physiol 89: 2187) and much stiffer across them, and the central tendon
+//    is hardly stretched at all; one isotropic modulus stands for the three.
+//    Measured at 20 mm (rim 5e4 N/m^2): tidal 0.55 L at Et 1000 with the
+//    active tension 1000 N/m, 0.54 L at Et 1500 with 1200 N/m.
+//  - nu 0.45 (nearly incompressible soft tissue) for both.
+//  - D 1e-3 N m for both, far below a solid plate's E t^3 / (12 (1 - nu^2))
+//    (0.06 N m for the wall): the wall's muscle layers and fasciae slide on
+//    each other. It only keeps the constant-strain triangles from folding
+//    at the mesh scale where the membrane is compressed (a membrane alone
+//    has no bending resistance). Raising the wall's D to 0.04 N m changed
+//    the breath by under 4% (20 mm).
+//  - the active tension 900 N/m per unit fibre strain at full activation:
+//    at the target shortening of 30% the dome's active tension is 270 N/m,
+//    82 kPa over 3.3 mm, a fraction of the 200-300 kPa of a maximal
+//    contraction, as quiet breathing needs; tuned for a tidal volume of
+//    about 0.5 L.
+//  - the rim's attachment 2e4 N/m per metre of rim: tuned (no literature
+//    value); stiffer (5e4) lifts the lowest rib less (5.0 against 5.5 mm at
+//    20 mm), the breath is otherwise the same within 5%.
+// No shape memory: the membrane alone keeps the meshes regular (no fold
+// seen at 20, 14 and 10 mm), so none is added.
 #include "trunk_membrane.h"
 
 #include <algorithm>

@@ -98,14 +98,14 @@ struct TrunkOptions {
   // With tissue kMembrane (the k_*, tendon and wall options above, except
   // sternum_link_k_N_per_m, are then unused). Moduli (why these: trunk_membrane.cpp):
   double diaphragm_youngs_modulus_times_thickness_N_per_m = 1000.0;  // Et of the dome, N/m
-  double abdomen_youngs_modulus_times_thickness_N_per_m = 500.0;     // Et of the abdominal wall, N/m
+  double abdomen_youngs_modulus_times_thickness_N_per_m = 1500.0;    // Et of the abdominal wall, N/m
   double membrane_poisson_ratio = 0.45;                              // nu of both, in (-1, 0.5]
   double diaphragm_bending_modulus_N_m = 1e-3;                       // D of the dome
   double abdomen_bending_modulus_N_m = 1e-3;                         // D of the abdominal wall
   // The contraction's tension per unit fibre strain at full activation
   // (N/m, like Et): per segment k = K A / sum L0^2 (trunk_membrane.h).
-  double diaphragm_active_tension_N_per_m = 2000.0;
-  double rim_link_k_N_per_m2 = 5e4;  // the rim's attachment to the ribs per metre of rim
+  double diaphragm_active_tension_N_per_m = 900.0;
+  double rim_link_k_N_per_m2 = 2e4;  // the rim's attachment to the ribs per metre of rim
   // Lungs with their own pressure (sim/.../lung.h, issue 12 item 3): off by
   // default this session, so the calibration and demo numbers stay. On: the
   // lung layer gets the law P_pl = -R Q - (V - V0) / C_L with C_L 0.2 L/cmH2O,
