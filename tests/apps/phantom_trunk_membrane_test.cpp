@@ -61,8 +61,8 @@ Breath Measure(const std::string& run) {
 // in space), both regions with a membrane and no shape memory, and rim links
 // whose stiffnesses add up to the stiffness per metre times the rim's length
 // (the dome's rim is the ellipse of semi-axes a_d = 0.14, b_d = 0.09 m for
-// the default 0.32 x 0.22 m trunk; Ramanujan's perimeter 0.7340 m; the
-// inscribed polygon of 20 mm edges is 0.3% shorter).
+// the default 0.32 x 0.22 m trunk; Ramanujan's perimeter 0.7311 m; the
+// inscribed polygon of 20 mm edges is 0.14% shorter).
 TEST_F(TrunkMembraneCli, SceneHasMembranesAndNoSpringAnchoredInSpace) {
   std::string out;
   ASSERT_EQ(RunRespira("phantom trunk --tissue membrane --mean-edge-m 0.02 --rim-link-k-N-per-m2 1e4 --out '" +
