@@ -1,8 +1,8 @@
 // `respira phantom trunk --tissue membrane` then `respira simulate` (issue 12
 // item 2): the diaphragm and the abdomen on the membrane law with physical
 // moduli, the contraction and the rim links per unit area and length, no
-// spring anchored in space. The same moduli give the same breath at 20 and
-// 14 mm meshes (tidal volume within 3%), and the breath is physiological.
+// spring anchored in space. The same moduli give the same breath at 20, 14
+// and 10 mm meshes (tidal volume within 3%), and the breath is physiological.
 #include <gtest/gtest.h>
 
 #include "apps/cli_test_util.h"
@@ -94,13 +94,19 @@ TEST_F(TrunkMembraneCli, SceneHasMembranesAndNoSpringAnchoredInSpace) {
   }
   EXPECT_EQ(RunRespira("phantom trunk --tissue rubber --out '" + dir_ + "/x'", &out), 2) << out;
   EXPECT_NE(out.find("--tissue"), std::string::npos) << out;
+  EXPECT_EQ(RunRespira("phantom trunk --tissue membrane --membrane-poisson-ratio 0.7 --out '" + dir_ + "/x'", &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("--membrane-poisson-ratio"), std::string::npos) << out;
 }
 
-// One breath at 20 and 14 mm with the same moduli. Measured (2026-12-21):
-// see docs/PHYSIOLOGY.md, "The trunk on the membrane law".
-TEST_F(TrunkMembraneCli, SameModuliGiveTheSameBreathAt20And14MmMeshes) {
+// One breath at 20, 14 and 10 mm with the same moduli (about 20 s of CPU
+// in all). Measured (2026-12-21): tidal volume 0.546, 0.554, 0.548 L; apex
+// descent 23.1, 22.2, 22.7 mm; anterior wall out 17.1, 16.6, 16.6 mm
+// (docs/PHYSIOLOGY.md, "The trunk on the membrane law").
+TEST_F(TrunkMembraneCli, SameModuliGiveTheSameBreathAt20And14And10MmMeshes) {
   std::vector<Breath> breaths;
-  for (const char* edge : {"0.02", "0.014"}) {
+  for (const char* edge : {"0.02", "0.014", "0.01"}) {
     const std::string d = dir_ + "/e" + edge;
     std::string out;
     ASSERT_EQ(RunRespira("phantom trunk --tissue membrane --mean-edge-m " + std::string(edge) + " --out '" + d + "'",
@@ -126,9 +132,11 @@ TEST_F(TrunkMembraneCli, SameModuliGiveTheSameBreathAt20And14MmMeshes) {
     EXPECT_GT(b.max_pressure_Pa, 100.0) << edge;
     breaths.push_back(b);
   }
-  EXPECT_NEAR(breaths[1].tidal_m3 / breaths[0].tidal_m3, 1.0, 0.03);
-  EXPECT_NEAR(breaths[1].descent_m / breaths[0].descent_m, 1.0, 0.05);
-  EXPECT_NEAR(breaths[1].front_out_m / breaths[0].front_out_m, 1.0, 0.05);
+  for (size_t i = 1; i < breaths.size(); ++i) {
+    EXPECT_NEAR(breaths[i].tidal_m3 / breaths[0].tidal_m3, 1.0, 0.03) << i;
+    EXPECT_NEAR(breaths[i].descent_m / breaths[0].descent_m, 1.0, 0.05) << i;
+    EXPECT_NEAR(breaths[i].front_out_m / breaths[0].front_out_m, 1.0, 0.05) << i;
+  }
 }
 
 }  // namespace
