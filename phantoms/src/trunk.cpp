@@ -254,28 +254,9 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   const double min_abs_cos = 0.7;
   const Json dome_mesh = scene.Mesh("diaphragm", Vd, Fd2);
   if (membrane) {
-    // Every stiffness per unit area or length (trunk_membrane.h), on the
-    // mesh as stored (float32).
-    const double k_segment =
-        ContractionSegmentStiffness(scene.V("diaphragm"), Fd2, rim, apex_ring, min_abs_cos, a.max_contraction,
-                                    a.diaphragm_active_tension_N_per_m);
-    // The cavity's mass (wall and contents) spread evenly over its area: the
-    // liver and the stomach lie under the dome and move with it, as the
-    // other contents move with the abdominal wall, and the medium's damping
-    // is already even per node. (The dome's own 0.3 kg alone made its
-    // in-plane waves the explicit step's limit.)
-    const double dome_area_m2 = sim::MeshArea(Vd, Fd2), abdomen_area_m2 = sim::MeshArea(Va, Fa2);
-    const double dome_kg = (dome_mass + abdomen_mass) * dome_area_m2 / (dome_area_m2 + abdomen_area_m2);
-    Json dome = MuscularRegion("diaphragm", dome_mesh, dome_kg, 0.0, cavity_damping, false,
-                               FibreRims(rim, apex_ring), k_segment, min_abs_cos, a.max_contraction, activation);
-    dome["membrane"] = TrunkMembrane(a.diaphragm_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
-                                     a.diaphragm_bending_modulus_N_m);
-    regions.push_back(dome);
-    Json abdomen = ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), dome_mass + abdomen_mass - dome_kg, 0.0,
-                                 cavity_damping);
-    abdomen["membrane"] = TrunkMembrane(a.abdomen_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
-                                        a.abdomen_bending_modulus_N_m);
-    regions.push_back(abdomen);
+    for (Json& r : MembraneCavityRegions(a, &scene, dome_mesh, Fd2, Va, Fa2, rim, apex_ring,
+                                         dome_mass + abdomen_mass, cavity_damping, min_abs_cos, activation))
+      regions.push_back(std::move(r));
   } else {
     regions.push_back(MuscularRegion("diaphragm", dome_mesh, dome_mass, a.diaphragm_k_elasticity_N_per_m,
                                      cavity_damping, false, FibreRims(rim, apex_ring), a.diaphragm_k_N_per_m,
@@ -283,12 +264,10 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
     regions.push_back(ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), abdomen_mass,
                                     a.abdomen_k_N_per_m, cavity_damping));
   }
-  // Membrane tissue: each rim link's share of the rim's stiffness per metre.
-  std::vector<double> rim_k(rim.size(), a.rim_link_k_N_per_m);
-  if (membrane) {
-    rim_k = RimLengthShares(Vd, Fd2, rim);
-    for (double& k : rim_k) k *= a.rim_link_k_N_per_m2;
-  }
+  // Membrane tissue: each rim link gets its share of the rim's stiffness per metre.
+  const std::vector<double> rim_k =
+      membrane ? RimLinkStiffnesses(Vd, Fd2, rim, a.rim_link_k_N_per_m2)
+               : std::vector<double>(rim.size(), a.rim_link_k_N_per_m);
   // Rim links: each rim vertex to the nearest rib (by its vertices).
   for (size_t n = 0; n < rim.size(); ++n) {
     const int v = rim[n];

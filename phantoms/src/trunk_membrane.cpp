@@ -64,7 +64,8 @@ double ContractionSegmentStiffness(const Eigen::MatrixX3d& V, const sim::MatrixX
   return active_tension_N_per_m * sim::MeshArea(V, F) / sum_L2;
 }
 
-std::vector<double> RimLengthShares(const Eigen::MatrixX3d& V, const sim::MatrixX3i& F, const std::vector<int>& rim) {
+std::vector<double> RimLinkStiffnesses(const Eigen::MatrixX3d& V, const sim::MatrixX3i& F, const std::vector<int>& rim,
+                                       double k_N_per_m2) {
   // Boundary edges: those of one triangle only.
   std::map<std::pair<int, int>, int> count;
   for (Eigen::Index t = 0; t < F.rows(); ++t)
@@ -81,8 +82,37 @@ std::vector<double> RimLengthShares(const Eigen::MatrixX3d& V, const sim::Matrix
     }
   std::vector<double> out;
   out.reserve(rim.size());
-  for (int v : rim) out.push_back(share.count(v) ? share.at(v) : 0.0);
+  for (int v : rim) out.push_back(k_N_per_m2 * (share.count(v) ? share.at(v) : 0.0));
   return out;
+}
+
+std::vector<Json> MembraneCavityRegions(const TrunkOptions& a, SceneAssembler* scene, const Json& dome_mesh,
+                                        const sim::MatrixX3i& Fd, const Eigen::MatrixX3d& Va,
+                                        const sim::MatrixX3i& Fa, const std::vector<int>& rim,
+                                        const std::vector<int>& apex_ring, double cavity_mass_kg,
+                                        double damping_N_s_per_m, double min_abs_cos,
+                                        const PeriodicActivation& activation) {
+  // Every stiffness per unit area or length, on the mesh as stored (float32).
+  const Eigen::MatrixX3d& Vd = scene->V("diaphragm");
+  const double k_segment = ContractionSegmentStiffness(Vd, Fd, rim, apex_ring, min_abs_cos, a.max_contraction,
+                                                       a.diaphragm_active_tension_N_per_m);
+  // The cavity's mass (wall and contents) spread evenly over its area: the
+  // liver and the stomach lie under the dome and move with it, as the other
+  // contents move with the abdominal wall, and the medium's damping is
+  // already even per node. (The dome's own 0.3 kg alone made its in-plane
+  // waves the explicit step's limit: 0.62 against 1.07 ms at 20 mm.)
+  const Json abdomen_mesh = scene->Mesh("abdomen", Va, Fa);
+  const double dome_area_m2 = sim::MeshArea(Vd, Fd), abdomen_area_m2 = sim::MeshArea(scene->V("abdomen"), Fa);
+  const double dome_kg = cavity_mass_kg * dome_area_m2 / (dome_area_m2 + abdomen_area_m2);
+  Json dome = MuscularRegion("diaphragm", dome_mesh, dome_kg, 0.0, damping_N_s_per_m, false,
+                             FibreRims(rim, apex_ring), k_segment, min_abs_cos, a.max_contraction, activation);
+  dome["membrane"] = TrunkMembrane(a.diaphragm_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
+                                   a.diaphragm_bending_modulus_N_m);
+  Json abdomen =
+      ElasticRegion("abdomen", abdomen_mesh, cavity_mass_kg - dome_kg, 0.0, damping_N_s_per_m);
+  abdomen["membrane"] = TrunkMembrane(a.abdomen_youngs_modulus_times_thickness_N_per_m, a.membrane_poisson_ratio,
+                                      a.abdomen_bending_modulus_N_m);
+  return {dome, abdomen};
 }
 
 }  // namespace respira::phantoms::internal

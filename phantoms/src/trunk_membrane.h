@@ -26,8 +26,23 @@ double ContractionSegmentStiffness(const Eigen::MatrixX3d& V, const sim::MatrixX
                                    const std::vector<int>& rim_b, double min_abs_cos, double max_contraction,
                                    double active_tension_N_per_m);
 
-// Each rim vertex's share of the rim's length (m): half the length of the
-// boundary edges of F that meet at it, in the order of `rim`.
-std::vector<double> RimLengthShares(const Eigen::MatrixX3d& V, const sim::MatrixX3i& F, const std::vector<int>& rim);
+// Each rim link's stiffness (N/m), in the order of `rim`: k_per_m times the
+// vertex's share of the rim's length, half the length of the boundary edges
+// of F that meet at it.
+std::vector<double> RimLinkStiffnesses(const Eigen::MatrixX3d& V, const sim::MatrixX3i& F, const std::vector<int>& rim,
+                                       double k_N_per_m2);
+
+// The scene regions "diaphragm" (muscular) and "abdomen" (elastic) on the
+// membrane law, in that order: dome_mesh is the dome's scene mesh (stored as
+// scene->V("diaphragm")), (Va, Fa) the abdomen's mesh, which this stores;
+// rim and apex_ring the fibres' rims; cavity_mass_kg the two regions' mass
+// together, spread by area; damping, min_abs_cos and activation as for the
+// shape-memory dome.
+std::vector<Json> MembraneCavityRegions(const TrunkOptions& options, SceneAssembler* scene, const Json& dome_mesh,
+                                        const sim::MatrixX3i& Fd, const Eigen::MatrixX3d& Va,
+                                        const sim::MatrixX3i& Fa, const std::vector<int>& rim,
+                                        const std::vector<int>& apex_ring, double cavity_mass_kg,
+                                        double damping_N_s_per_m, double min_abs_cos,
+                                        const PeriodicActivation& activation);
 
 }  // namespace respira::phantoms::internal
