@@ -21,6 +21,14 @@ using namespace internal;
 
 namespace {
 
+// The lungs' foot on the dome, in normalised radius (MakeLungSurface's
+// footprint); outside it the dome lies against the ribs (apposition).
+constexpr double kLungFootprint = 0.75;
+// The zone of apposition's height above the rim, per metre of trunk height
+// (3 cm at 0.6 m; in quiet breathing about a quarter of the rib cage's
+// inner surface).
+constexpr double kAppositionHeight = 0.05;
+
 std::string RibName(int side, int i) {
   char buf[16];
   std::snprintf(buf, sizeof buf, "rib_%c%02d", side > 0 ? 'R' : 'L', i + 1);
@@ -41,6 +49,46 @@ double MeshWithMeanEdgeAtMost(double target_m, Make make) {
   }
   make(request);
   return request;
+}
+
+// The costovertebral hinge axis of rib i (0 = top) of n, whose centre line
+// starts at its neck (line row 0): the neck's horizontal tangent (about
+// lateral: pump handle, elevation swings the anterior end up and forward)
+// turned about +z towards the antero-posterior direction by
+// bucket_handle_deg (i / (n - 1)), graded from 0 at the first rib to the
+// full angle at the lowest. An axis near antero-posterior lifts the rib's
+// lateral part, which lies below the neck (the ribs slope down), up and
+// out: bucket handle, the lower rib cage widens (issue 12 item 4). The
+// left rib's axis is the right's mirror image (the neck tangents are
+// mirrored, and both turn towards +y).
+Eigen::Vector3d RibHingeAxis(const Eigen::MatrixX3d& line, int i, int n, double bucket_handle_deg) {
+  Eigen::Vector3d t = (line.row(1) - line.row(0)).transpose();
+  t.z() = 0;
+  t.normalize();
+  const double f = n > 1 ? static_cast<double>(i) / (n - 1) : 1.0;
+  const double angle = bucket_handle_deg * M_PI / 180 * f * f;
+  return std::cos(angle) * t + std::sin(angle) * Eigen::Vector3d::UnitY();
+}
+
+// The vertex of V farthest along +x (side +1) or -x (side -1).
+int LateralVertex(const Eigen::MatrixX3d& V, int side) {
+  Eigen::Index best = 0;
+  (side * V.col(0)).maxCoeff(&best);
+  return static_cast<int>(best);
+}
+
+// The rib (index into ribs) with the vertex nearest to p; the first on ties.
+int NearestRib(const std::vector<Eigen::MatrixX3d>& ribs, const Eigen::RowVector3d& p) {
+  double best = 1e300;
+  int best_r = 0;
+  for (size_t r = 0; r < ribs.size(); ++r) {
+    const double d2 = (ribs[r].rowwise() - p).rowwise().squaredNorm().minCoeff();
+    if (d2 < best) {
+      best = d2;
+      best_r = static_cast<int>(r);
+    }
+  }
+  return best_r;
 }
 
 int NearestVertex(const Eigen::MatrixX3d& V, const Eigen::Vector3d& p) {
@@ -79,6 +127,7 @@ bool TrunkOptions::IsValid(std::string* error) const {
               {"diaphragm_k_elasticity_N_per_m", diaphragm_k_elasticity_N_per_m},
               {"sternum_link_k_N_per_m", sternum_link_k_N_per_m},
               {"rim_link_k_N_per_m", rim_link_k_N_per_m},
+              {"apposition_link_k_N_per_m", apposition_link_k_N_per_m},
               {"tendon_k_N_per_m", tendon_k_N_per_m},
               {"wall_k_N_per_m", wall_k_N_per_m}})
           Require(k >= 0 && std::isfinite(k), option, "a stiffness must be finite and >= 0 (N/m)");
@@ -92,6 +141,8 @@ bool TrunkOptions::IsValid(std::string* error) const {
           std::snprintf(range, sizeof range, "must be in [%g, %g] m", lo, hi);
           Require(value >= lo && value <= hi, option, range);
         }
+        Require(bucket_handle_deg >= 0 && bucket_handle_deg <= 90, "bucket_handle_deg",
+                "must be in [0, 90] degrees (0: pump handle only)");
         Require(ribs >= 2 && ribs <= 24, "ribs", "the number of rib pairs must be in 2..24");
         Require(mean_edge_m <= 0.1 * depth_m, "mean_edge_m",
                 "the mean edge must not exceed a tenth of the depth");
@@ -157,10 +208,8 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
       rib_F.push_back(F);
       rib_region.push_back(name);
       rigid_nodes += static_cast<int>(V.rows());
-      Eigen::Vector3d axis = (line.row(1) - line.row(0)).transpose();
-      axis.z() = 0;
-      joints.push_back(
-          HingeJoint("costovertebral_" + name.substr(4), name, "spine", line.row(0).transpose(), axis));
+      joints.push_back(HingeJoint("costovertebral_" + name.substr(4), name, "spine", line.row(0).transpose(),
+                                  RibHingeAxis(line, i, N, a.bucket_handle_deg)));
     }
   // Sternum along the anterior ends of the true ribs.
   const int n_true = std::min(7, N);
@@ -235,18 +284,23 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   regions.push_back(ElasticRegion("abdomen", scene.Mesh("abdomen", Va, Fa2), abdomen_mass,
                                   a.abdomen_k_N_per_m, cavity_damping));
   // Rim links: each rim vertex to the nearest rib (by its vertices).
-  for (int v : rim) {
-    double best = 1e300;
-    int best_r = 0;
-    for (size_t r = 0; r < rib_V.size(); ++r) {
-      const double d2 = (rib_V[r].rowwise() - Vd.row(v)).rowwise().squaredNorm().minCoeff();
-      if (d2 < best) {
-        best = d2;
-        best_r = static_cast<int>(r);
-      }
+  for (int v : rim)
+    links.push_back(Link("rim_" + std::to_string(v), "diaphragm", v, rib_region[NearestRib(rib_V, Vd.row(v))],
+                         a.rim_link_k_N_per_m));
+  // The zone of apposition (issue 12 item 4): the dome's lateral part, outside
+  // the end-expiratory lungs' foot (normalised radius above kLungFootprint)
+  // and below kAppositionHeight * H, lies against the lower ribs: each of
+  // its vertices (rim excluded) is linked to the nearest rib, so the
+  // abdominal pressure on it and its contraction push the lower ribs out.
+  if (a.apposition_link_k_N_per_m > 0) {
+    std::vector<char> on_rim(Vd.rows(), 0);
+    for (int v : rim) on_rim[v] = 1;
+    for (int v = 0; v < Vd.rows(); ++v) {
+      const double r = std::hypot(Vd(v, 0) / a_d, Vd(v, 1) / b_d);
+      if (on_rim[v] || r <= kLungFootprint || Vd(v, 2) > kAppositionHeight * H) continue;
+      links.push_back(Link("apposition_" + std::to_string(v), "diaphragm", v,
+                           rib_region[NearestRib(rib_V, Vd.row(v))], a.apposition_link_k_N_per_m));
     }
-    links.push_back(
-        Link("rim_" + std::to_string(v), "diaphragm", v, rib_region[best_r], a.rim_link_k_N_per_m));
   }
   // The central tendon hangs from the mediastinum (pericardium): a fixed
   // rigid box 6 cm above the apex, elastic links from the apex ring to it.
@@ -300,13 +354,28 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   // the abdomen and the ribs (open at the neck).
   scene.Progress(0.2, "meshing the lungs and the skin");
   const RibCage cage{A, B, zp, drop};
-  const double lung_gap = 0.005, lung_wall = 0.02, lung_inset = 0.5 * rib_w + 0.006;
-  const double lung_height = z_top - dome_h - lung_gap - lung_wall - 0.01;
+  // With lung mechanics the lungs are those of a quiet end-expiration
+  // (issue 12 item 3): 3 cm (0.136 depth) in from the ribs (the chest wall's
+  // soft tissue, and the room of the heart and great vessels, which the
+  // trunk has no region for), their top 3 cm (0.05 height) below the first
+  // ribs, and their foot on the dome's central 75% (normalised radius): the
+  // dome's lateral part then lies against the lower ribs with no lung between
+  // (the costophrenic recess, the zone of apposition). Volume 2.85 L at
+  // 10 mm, 2.81 L at 20 mm (2.5-3 L). Without, the passive layer fills the
+  // cage's inside as before (5.5 L): it has no pressure, and a 2.8 L layer
+  // there did not come back after the breath (0.15 L of its 0.33 L tidal
+  // volume left at 4 s, 10 mm), its nodes 3 cm off the ribs following the
+  // ribs' and the dome's turning normals.
+  const bool end_expiratory_lungs = a.lung_mechanics;
+  const double lung_gap = 0.005, lung_wall = 0.02;
+  const double lung_inset = 0.5 * rib_w + (end_expiratory_lungs ? 0.136 * D : 0.006);
+  const double lung_height = z_top - dome_h - lung_gap - lung_wall - (end_expiratory_lungs ? 0.05 * H : 0.01);
+  const double lung_footprint = end_expiratory_lungs ? kLungFootprint : 1.0;
   Eigen::MatrixX3d Vl;
   sim::MatrixX3i Fl;
   MeshWithMeanEdgeAtMost(a.mean_edge_m, [&](double edge_m) {
-    MakeLungSurface(edge_m, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset, &Vl,
-                    &Fl);
+    MakeLungSurface(edge_m, a_d, b_d, 0.0, lung_gap, dome_h, lung_wall, lung_height, cage, lung_inset,
+                    lung_footprint, &Vl, &Fl);
     return MeanEdgeLength(Vl, Fl);
   });
   std::vector<std::string> lung_follows = rib_region;
@@ -345,6 +414,11 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
   track.push_back(TrackVertex("lowest_rib_end", rib_region[2 * (N - 1)],
                               static_cast<int>(rib_V[2 * (N - 1)].rows()) - 4));
   track.push_back(TrackVertex("sternum", "sternum", 0));
+  // The lowest ribs' lateral points: lower_rib_R.x_m - lower_rib_L.x_m is the
+  // lower rib cage's transverse diameter (bucket handle).
+  for (int side : {1, -1})
+    track.push_back(TrackVertex(side > 0 ? "lower_rib_R" : "lower_rib_L", rib_region[2 * (N - 1) + (side < 0)],
+                                LateralVertex(rib_V[2 * (N - 1) + (side < 0)], side)));
   anatomy.landmarks.push_back({"dome_apex", "diaphragm", apex_vertex});
   anatomy.landmarks.push_back({"abdomen_front", "abdomen", NearestVertex(scene.V("abdomen"), abdomen_front)});
   anatomy.landmarks.push_back({"sternum_top", "sternum", 0});

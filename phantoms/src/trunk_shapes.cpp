@@ -287,16 +287,19 @@ void MakeDomeAbdomen(double edge_m, double a_m, double b_m, double z_rim_m, doub
 }
 
 void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
-                     double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
-                     MatrixX3i* F) {
+                     double wall_m, double lung_height_m, const RibCage& cage, double inset_m, double footprint,
+                     Eigen::MatrixX3d* V, MatrixX3i* F) {
+  const double fa = footprint * a_m, fb = footprint * b_m;
   auto map = [&](const Eigen::Vector3d& u) {
     const double x = u.x(), y = u.y(), z = u.z();
-    const double base = z_rim_m + gap_m + dome_height_m * std::sqrt(std::max(0.0, 1 - x * x - y * y));
-    if (z < 0) return Eigen::Vector3d(a_m * x, b_m * y, base + wall_m * (1 + z));
+    // The dome at the lung's foot (normalised radius footprint r), raised by the gap.
+    const double base =
+        z_rim_m + gap_m + dome_height_m * std::sqrt(std::max(0.0, 1 - footprint * footprint * (x * x + y * y)));
+    if (z < 0) return Eigen::Vector3d(fa * x, fb * y, base + wall_m * (1 + z));
     const double zz = base + wall_m + lung_height_m * std::sqrt(z);
     double A, B;
     CageSemiAxes(cage, std::atan2(y, std::abs(x)), zz, &A, &B);
-    return Eigen::Vector3d(std::min(a_m, A - inset_m) * x, std::min(b_m, B - inset_m) * y, zz);
+    return Eigen::Vector3d(std::min(fa, A - inset_m) * x, std::min(fb, B - inset_m) * y, zz);
   };
   MakeMappedSphereRings(map, edge_m, V, F);
 }

@@ -166,7 +166,7 @@ TEST_F(TrunkPhantomCli, SlowCycleLoopAreaGrowsWithViscosity) {
 }
 
 // Issue 12 item 3: the trunk with --lung-mechanics (20 mm mesh, one 4 s
-// breath) runs stably; the pleural pressure starts at the rest value
+// breath, end-expiratory lungs of 2.81 L) runs stably; the pleural pressure starts at the rest value
 // (-5 cmH2O), falls on inspiration (more negative) by a swing of the order
 // of the textbook 2.5-5 cmH2O and comes back; the flow is positive while the
 // lungs fill; the transdiaphragmatic pressure rises with the contraction.
@@ -201,6 +201,35 @@ TEST_F(TrunkPhantomCli, LungMechanicsGiveANegativePleuralPressureThatSwingsOnIns
   EXPECT_GT(q[i_fill], 0.0);
   EXPECT_LT(palv[i_fill], 0.0);
   EXPECT_GT(*std::max_element(pdi.begin(), pdi.end()), pdi[0] + 0.5 * cmH2O);
+}
+
+// Issue 12 item 4: with bucket-handle hinge axes (the lowest rib's turned
+// 90 degrees from lateral to antero-posterior, graded as (i / (N - 1))^2 up
+// the cage) and a zone of apposition (the dome's lateral part linked to the
+// lower ribs), the lower rib cage's transverse diameter (lower_rib_R.x_m -
+// lower_rib_L.x_m, the lowest ribs' lateral points) grows by the quiet
+// breathing's 2-5 mm on the 20 mm trunk and comes back; with the pump-handle
+// default it hardly moves. Measured (2026-12-21): 3.43 mm (back to
+// -0.03 mm) against 0.03 mm.
+TEST_F(TrunkPhantomCli, BucketHandleRibsAndTheZoneOfAppositionWidenTheLowerRibCage) {
+  std::vector<double> widening, back;
+  for (const char* ribs : {"", " --bucket-handle-deg 90 --apposition-link-k-N-per-m 5"}) {
+    const std::string d = dir_ + "/ribs" + std::to_string(widening.size());
+    std::string out;
+    ASSERT_EQ(RunRespira("phantom trunk --mean-edge-m 0.02 --out '" + d + "'" + ribs, &out), 0) << out;
+    ASSERT_EQ(RunRespira("simulate '" + d + "/scene.json' --out '" + d + "/run'", &out), 0) << out;
+    const Csv csv = ReadCsv(d + "/run/monitors.csv");
+    const std::vector<double> right = csv.Column("lower_rib_R.x_m"), left = csv.Column("lower_rib_L.x_m");
+    ASSERT_GT(right.size(), 100u);
+    double widest = 0;
+    for (size_t i = 0; i < right.size(); ++i) widest = std::max(widest, (right[i] - left[i]) - (right[0] - left[0]));
+    widening.push_back(widest);
+    back.push_back((right.back() - left.back()) - (right[0] - left[0]));
+  }
+  EXPECT_LT(widening[0], 0.5e-3);  // pump handle: the lateral points hardly move
+  EXPECT_GT(widening[1], 2e-3);
+  EXPECT_LT(widening[1], 5e-3);
+  EXPECT_LT(std::abs(back[1]), 0.1 * widening[1]);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "respira/data_io/mesh_io.h"
@@ -198,13 +199,22 @@ TEST_F(PhantomsTest, TrunkAnatomyNamesItsPartsAndLandmarks) {
 
 // Issue 8 item 4: at t = 0 every layer node of the trunk lies at its mesh
 // position (bound, not moved to a closest point), so the lung volume is that
-// of lungs.ply and no triangle collapses. Default trunk and a coarse one.
+// of lungs.ply and no triangle collapses. Default trunk, a coarse one, and
+// the coarse 12-rib trunk with lung mechanics, whose lungs are those of a
+// quiet end-expiration (2.5-3 L; measured 2.81 L; issue 12 item 3).
 TEST_F(PhantomsTest, TrunkLayersStartAtTheirMeshes) {
-  for (double edge_m : {0.01, 0.02}) {
+  for (const auto& [edge_m, ribs, lung_mechanics] :
+       {std::tuple<double, int, bool>{0.01, 12, false}, {0.02, 5, false}, {0.02, 12, true}}) {
     TrunkOptions options;
     options.mean_edge_m = edge_m;
-    if (edge_m > 0.01) options.ribs = 5;
+    options.ribs = ribs;
+    options.lung_mechanics = lung_mechanics;
     const TrunkPhantom trunk = MakeTrunkPhantom(options);
+    if (lung_mechanics) {
+      const data_io::Mesh& lungs = trunk.scene.Mesh(trunk.anatomy.lungs);
+      EXPECT_GT(sim::MeshVolume(lungs.V, lungs.F), 2.5e-3);
+      EXPECT_LT(sim::MeshVolume(lungs.V, lungs.F), 3.0e-3);
+    }
     const data_io::Scene scene = trunk.scene.Load();
     const sim::Model<double>& m = scene.model;
     for (const std::string& name : {trunk.anatomy.lungs, trunk.anatomy.skin}) {
@@ -221,7 +231,9 @@ TEST_F(PhantomsTest, TrunkLayersStartAtTheirMeshes) {
       }
       EXPECT_LT(worst, 1e-6) << name << " at " << edge_m << " m";
       const double v0 = sim::MeshVolume(X, mesh.F), v_mesh = sim::MeshVolume(mesh.V, mesh.F);
-      if (name == trunk.anatomy.lungs) EXPECT_NEAR(v0 / v_mesh, 1.0, 1e-9) << edge_m;
+      if (name == trunk.anatomy.lungs) {
+        EXPECT_NEAR(v0 / v_mesh, 1.0, 1e-9) << edge_m;
+      }
       double smallest = 1e300;
       for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
         const Eigen::Vector3d a = X.row(mesh.F(f, 0)), b = X.row(mesh.F(f, 1)), c = X.row(mesh.F(f, 2));

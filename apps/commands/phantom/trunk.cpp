@@ -61,6 +61,14 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
   cmd->add_option("--rim-link-k-N-per-m", a->o.rim_link_k_N_per_m,
                   "Stiffness of each link from a diaphragm rim vertex to the nearest rib (N/m)")
       ->capture_default_str();
+  cmd->add_option("--bucket-handle-deg", a->o.bucket_handle_deg,
+                  "Lowest rib's hinge axis turned from lateral towards antero-posterior, graded from 0 at the first "
+                  "rib (degrees; 0: pump handle only)")
+      ->capture_default_str();
+  cmd->add_option("--apposition-link-k-N-per-m", a->o.apposition_link_k_N_per_m,
+                  "Stiffness of each link from a vertex of the diaphragm's zone of apposition to the nearest rib "
+                  "(N/m; 0: none)")
+      ->capture_default_str();
   cmd->add_option(
          "--tendon-k-N-per-m", a->o.tendon_k_N_per_m,
          "Total stiffness of the links from the dome's apex ring to the mediastinum, shared equally (N/m)")

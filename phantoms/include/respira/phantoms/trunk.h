@@ -71,6 +71,17 @@ struct TrunkOptions {
   double diaphragm_k_elasticity_N_per_m = 5.0;
   double sternum_link_k_N_per_m = 2000.0;  // each costal link (4 per rib end)
   double rim_link_k_N_per_m = 5.0;         // each diaphragm rim link
+  // Rib kinematics (issue 12 item 4): each costovertebral hinge axis is the
+  // neck's horizontal tangent (pump handle) turned towards antero-posterior
+  // by this angle times i / (ribs - 1), rib i = 0 the first: upper ribs pump,
+  // lower ribs bucket-handle (their lateral parts rise and move out).
+  double bucket_handle_deg = 0.0;
+  // Each link from a vertex of the dome's zone of apposition (outside the
+  // end-expiratory lungs' foot, up to 0.05 height above the rim) to the
+  // nearest rib; 0: none. Both off by default: they widen the lower cage by
+  // a tenth of a millimetre only (the costal links hold the rib ends), while
+  // they cost the middle rib two thirds of its rise (see docs/PHYSIOLOGY.md).
+  double apposition_link_k_N_per_m = 0.0;
   double tendon_k_N_per_m = 2.3;           // all central tendon links together
   double wall_k_N_per_m = 3000.0;          // all abdominal wall LAFs together
   double damping_time_s = 0.2;

@@ -90,16 +90,19 @@ void MakeDomeAbdomen(double edge_m, double a_m, double b_m, double z_rim_m, doub
 
 // The lungs as one closed surface above the dome, inside the cage,
 // MakeMappedSphereRings of this map of the unit sphere point (x, y, z), with
-// r^2 = x^2 + y^2, psi = atan2(y, |x|) and
-// base(r) = z_rim + gap + h sqrt(max(0, 1 - r^2)) (the dome raised by gap):
-// the lower hemisphere maps to (a x, b y, base(r) + wall (1 + z)) and the
-// upper one to (sx x, sy y, z') with z' = base(r) + wall + lung_height sqrt(z),
-// sx = min(a, A - inset), sy = min(b, B - inset), (A, B) = CageSemiAxes(cage,
-// psi, z'): the lungs follow the dome from above and the ribs from inside.
-// Preconditions: edge_m, a, b, h, lung_height > 0, wall >= 0.
+// r^2 = x^2 + y^2, psi = atan2(y, |x|), c = footprint and
+// base(r) = z_rim + gap + h sqrt(max(0, 1 - c^2 r^2)) (the dome raised by gap,
+// at the lung's foot): the lower hemisphere maps to (c a x, c b y,
+// base(r) + wall (1 + z)) and the upper one to (sx x, sy y, z') with
+// z' = base(r) + wall + lung_height sqrt(z), sx = min(c a, A - inset),
+// sy = min(c b, B - inset), (A, B) = CageSemiAxes(cage, psi, z'): the lungs
+// follow the dome from above and the ribs from inside. A footprint c < 1
+// leaves the dome's lateral part (r > c) under no lung: the costophrenic
+// recess, where the dome lies against the lower ribs (zone of apposition).
+// Preconditions: edge_m, a, b, h, lung_height > 0, wall >= 0, c in (0, 1].
 void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
-                     double wall_m, double lung_height_m, const RibCage& cage, double inset_m, Eigen::MatrixX3d* V,
-                     MatrixX3i* F);
+                     double wall_m, double lung_height_m, const RibCage& cage, double inset_m, double footprint,
+                     Eigen::MatrixX3d* V, MatrixX3i* F);
 
 // The skin, an open surface (open at the neck) on rings spaced about edge_m,
 // each with about (its length / edge_m) vertices (at least 8) at equal steps
