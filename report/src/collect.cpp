@@ -531,9 +531,12 @@ class Collector {
   }
 
   // The columns of the volume / pressure loop: in the measured file, the first
-  // volume (m3) and pressure (Pa) columns, a lung volume preferred; in the
-  // monitors, the same names when present, else the lungs' volume and the
-  // first compartment pressure.
+  // volume (m3) and pressure (Pa) columns, a lung volume and a pleural
+  // pressure preferred; in the monitors, the same names when present, else
+  // the lungs' volume and their pleural pressure (lungs.pleural_pressure_Pa,
+  // lung mechanics: the pressure that drives the lung, issue 12 item 3) or,
+  // without one, the first pressure (a compartment's).
+  static constexpr const char* kPleural = "pleural_pressure";
   static int PickColumn(const data_io::Curve& c, const std::string& si_unit, const std::string& prefer) {
     int first = -1;
     for (size_t k = 0; k < c.names.size(); ++k) {
@@ -553,7 +556,7 @@ class Collector {
       } else {
         const data_io::Curve c = data_io::ReadCurveCsv(path);
         const int t = PickColumn(c, "s", "time"), v = PickColumn(c, "m3", "lung"),
-                  p = PickColumn(c, "Pa", "");
+                  p = PickColumn(c, "Pa", kPleural);
         if (v < 0 || p < 0) {
           Warn(path + ": no volume (m3) and pressure (Pa) columns (no measured loop)");
         } else {
@@ -576,7 +579,7 @@ class Collector {
       int v = L.volume_column.empty() ? -1 : c.Column(L.volume_column);
       int p = L.pressure_column.empty() ? -1 : c.Column(L.pressure_column);
       if (v < 0) v = PickColumn(c, "m3", "lung");
-      if (p < 0) p = PickColumn(c, "Pa", "");
+      if (p < 0) p = PickColumn(c, "Pa", kPleural);
       if (t < 0 || v < 0 || p < 0) {
         Warn(mon + ": no time_s, volume (m3) and pressure (Pa) columns (no simulated loop)");
       } else {

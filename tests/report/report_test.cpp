@@ -207,6 +207,41 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
   EXPECT_EQ(d.inputs[0].sha256, "00ff");
 }
 
+// Issue 12 item 3: with lung mechanics monitored, the loop pairs the lung
+// volume with the pleural pressure (not the compartment's, listed first), in
+// the measured file and the monitors; the areas are those of the pleural
+// pressure: the measured ellipse's and 0 for the simulated straight line.
+TEST(CollectReportData, LoopPrefersThePleuralPressure) {
+  using T = FixtureTruth;
+  const fs::path dir = FreshDir("collect_pleural");
+  rr::testing::WriteSyntheticRun(dir);
+  std::string vp = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa\n";
+  std::string mon = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa\n";
+  for (int i = 0; i < T::kLoopSamples; ++i) {
+    const double t = T::kPeriod * i / T::kLoopSamples, w = 2 * T::kPi / T::kPeriod;
+    char buf[256];
+    // Measured: the abdominal pressure in phase with the volume (no area),
+    // the pleural one a quarter period off (the ellipse, area pi A B).
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kB * std::sin(w * t),
+                  T::kA * std::sin(w * t), -T::kP0 + T::kA * std::cos(w * t));
+    vp += buf;
+    // Simulated: the other way round.
+    const double P = -T::kP0 + T::kSimAmplitude * std::sin(w * t);
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kCompliance * (P + T::kP0),
+                  T::kA * std::cos(w * t), P);
+    mon += buf;
+  }
+  rr::testing::WriteText(dir / "inputs/vp.csv", vp);
+  rr::testing::WriteText(dir / "simulate/monitors.csv", mon);
+  const rr::LoopData L = rr::CollectReportData(dir.string(), rr::ReportOptions{}).loop;
+  EXPECT_EQ(L.pressure_column, "lungs.pleural_pressure");  // names without the unit suffix
+  EXPECT_EQ(L.simulated_pressure_column, "lungs.pleural_pressure");
+  EXPECT_NEAR(L.hysteresis_area_measured_J,
+              0.5 * T::kLoopSamples * T::kA * T::kB * std::sin(2 * T::kPi / T::kLoopSamples), 1e-12);
+  EXPECT_NEAR(L.hysteresis_area_simulated_J, 0.0, 1e-12);
+  EXPECT_NEAR(L.compliance_m3_per_Pa, T::kCompliance, 1e-9 * T::kCompliance);
+}
+
 TEST(BuildReport, WritesJsonCsvAndVtkWithTheSameNumbers) {
   const fs::path dir = FreshDir("build");
   rr::testing::WriteSyntheticRun(dir);
