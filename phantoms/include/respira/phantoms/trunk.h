@@ -5,7 +5,9 @@
 //  - ribs: N pairs of free rigid box tubes along half ellipses from the spine
 //    to the front, sloping down anteriorly by 0.1 height, each hinged to the
 //    spine at its posterior end about the horizontal tangent of its neck
-//    (pump handle: elevation swings the anterior end up and forward); the
+//    (pump handle: elevation swings the anterior end up and forward), turned
+//    towards antero-posterior for the lower ribs with bucket_handle_deg
+//    (bucket handle: the lateral parts rise and move out); the
 //    anterior ends of the first min(7, N) pairs are tied by elastic links
 //    (the four end-cap vertices) to a free rigid sternum, the others to the
 //    rib above (the costal margin): the paper's "elastic joints along the
@@ -23,9 +25,12 @@
 //    its pelvic floor (lowest 3 cm) and posterior wall fixed, the rest of its
 //    wall held by LAFs towards its rest shape; compartment
 //    "abdomen_compartment" = diaphragm + abdomen, incompressible;
+//    With apposition_link_k_N_per_m > 0 the dome's lateral part (the zone
+//    of apposition) is linked to the nearest ribs too;
 //  - layers: "lungs" (a closed surface above the dome inside the ribs,
 //    following the ribs, the diaphragm and the mediastinum, whose column
-//    lies beneath the lung apex; lungs.volume_m3 is the lung volume) and
+//    lies beneath the lung apex; lungs.volume_m3 is the lung volume; with
+//    lung_mechanics the end-expiratory lungs, 2.8 L, see trunk.cpp) and
 //    "skin" (open at the neck, following the ribs, the sternum, which
 //    reaches above the skin's top at the front, and the abdomen). Every
 //    layer node is bound at its rest distance and starts exactly at its mesh
@@ -43,7 +48,9 @@
 // 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
 // 3.5 mm and back; anterior end of the lowest rib up 10.4 mm, of the middle
 // rib 3.8 mm; tidal volume 0.50 L (0.03 L above rest at 4 s); compartment
-// pressure up to 85 Pa; compartment volume constant to 2e-15 relative. On a
+// pressure up to 85 Pa; compartment volume constant to 2e-15 relative;
+// tracks lower_rib_R / lower_rib_L (the lowest ribs' lateral points: their x
+// difference is the lower cage's transverse diameter). On a
 // slow 8 s cycle (20 mm mesh) the volume/pressure loop's area is 0.98, 2.36
 // and 5.0 mJ for damping times 0.8, 0.2 and 0.05 s.
 #include <string>
