@@ -137,18 +137,27 @@ TEST(TrunkShapes, CageSemiAxesInterpolatesBetweenRibs) {
   EXPECT_EQ(B, 0.11);
 }
 
+// The lungs: closed, outward, above the dome raised by the gap; their foot
+// reaches the footprint (normalised radius) and no farther: with 0.75 the
+// dome's lateral part is left free (the costophrenic recess).
 TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
   respira::phantoms::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
-  Eigen::MatrixX3d V;
-  MatrixX3i F;
-  respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, 1.0, &V, &F);
-  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
-  EXPECT_EQ(topo.boundary_edges, 0);
-  EXPECT_TRUE(topo.oriented);
-  EXPECT_GT(respira::sim::MeshVolume(V, F), 0.0);
-  for (int i = 0; i < V.rows(); ++i) {  // above the dome raised by the gap
-    const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
-    EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
+  for (const auto& [inset_m, footprint] : {std::pair<double, double>{0.012, 1.0}, {0.03, 0.75}}) {
+    Eigen::MatrixX3d V;
+    MatrixX3i F;
+    respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, inset_m, footprint, &V,
+                                       &F);
+    const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+    EXPECT_EQ(topo.boundary_edges, 0);
+    EXPECT_TRUE(topo.oriented);
+    EXPECT_GT(respira::sim::MeshVolume(V, F), 0.0);
+    double widest = 0;
+    for (int i = 0; i < V.rows(); ++i) {  // above the dome raised by the gap
+      const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
+      widest = std::max(widest, std::sqrt(r2));
+      EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
+    }
+    EXPECT_NEAR(widest, footprint, 1e-9);  // the foot's equator ring
   }
   Eigen::MatrixX3d Vs;
   MatrixX3i Fs;
@@ -162,26 +171,6 @@ TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
   // Outward: the bottom pole's fan faces point down.
   const Eigen::Vector3d a = Vs.row(Fs(0, 0)), b = Vs.row(Fs(0, 1)), c = Vs.row(Fs(0, 2));
   EXPECT_LT(((b - a).cross(c - a)).z(), 0.0);
-}
-
-// A footprint below 1 puts the lungs' foot on the dome's central part
-// (normalised radius <= footprint), still above the dome raised by the gap,
-// and leaves the dome's lateral part free (the costophrenic recess).
-TEST(TrunkShapes, LungFootprintKeepsTheLungsOnTheDomesCentre) {
-  respira::phantoms::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
-  Eigen::MatrixX3d V;
-  MatrixX3i F;
-  respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.03, 0.75, &V, &F);
-  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
-  EXPECT_EQ(topo.boundary_edges, 0);
-  EXPECT_TRUE(topo.oriented);
-  double widest = 0;
-  for (int i = 0; i < V.rows(); ++i) {
-    const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
-    widest = std::max(widest, std::sqrt(r2));
-    EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
-  }
-  EXPECT_NEAR(widest, 0.75, 1e-9);  // the foot's equator ring at 0.75 of the dome's semi-axes
 }
 
 TEST(TrunkShapes, MeanEdgeAndDeterminism) {

@@ -215,24 +215,17 @@ TEST(CollectReportData, LoopPrefersThePleuralPressure) {
   using T = FixtureTruth;
   const fs::path dir = FreshDir("collect_pleural");
   rr::testing::WriteSyntheticRun(dir);
-  std::string vp = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa\n";
-  std::string mon = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa\n";
-  for (int i = 0; i < T::kLoopSamples; ++i) {
-    const double t = T::kPeriod * i / T::kLoopSamples, w = 2 * T::kPi / T::kPeriod;
-    char buf[256];
-    // Measured: the abdominal pressure in phase with the volume (no area),
-    // the pleural one a quarter period off (the ellipse, area pi A B).
-    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kB * std::sin(w * t),
-                  T::kA * std::sin(w * t), -T::kP0 + T::kA * std::cos(w * t));
-    vp += buf;
-    // Simulated: the other way round.
-    const double P = -T::kP0 + T::kSimAmplitude * std::sin(w * t);
-    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kCompliance * (P + T::kP0),
-                  T::kA * std::cos(w * t), P);
-    mon += buf;
-  }
-  rr::testing::WriteText(dir / "inputs/vp.csv", vp);
-  rr::testing::WriteText(dir / "simulate/monitors.csv", mon);
+  const std::string header = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa";
+  // Measured: the abdominal pressure in phase with the volume (no area), the
+  // pleural one a quarter period off (the ellipse, area pi A B).
+  rr::testing::WriteLoopCsv(dir / "inputs/vp.csv", header, [](double wt) {
+    return std::vector<double>{T::kV0 + T::kB * std::sin(wt), T::kA * std::sin(wt), -T::kP0 + T::kA * std::cos(wt)};
+  });
+  // Simulated: the other way round.
+  rr::testing::WriteLoopCsv(dir / "simulate/monitors.csv", header, [](double wt) {
+    const double P = -T::kP0 + T::kSimAmplitude * std::sin(wt);
+    return std::vector<double>{T::kV0 + T::kCompliance * (P + T::kP0), T::kA * std::cos(wt), P};
+  });
   const rr::LoopData L = rr::CollectReportData(dir.string(), rr::ReportOptions{}).loop;
   EXPECT_EQ(L.pressure_column, "lungs.pleural_pressure");  // names without the unit suffix
   EXPECT_EQ(L.simulated_pressure_column, "lungs.pleural_pressure");

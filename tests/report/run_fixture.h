@@ -17,6 +17,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "respira/data_io/markers.h"
 #include "respira/data_io/mesh_io.h"
@@ -42,6 +43,26 @@ inline void WriteText(const fs::path& path, const std::string& text) {
 }
 
 inline void WriteJson(const fs::path& path, const nlohmann::json& j) { WriteText(path, j.dump(1)); }
+
+// A CSV of one period of the loop: the header, then kLoopSamples rows of
+// t and row(w t) (w = 2 pi / kPeriod), at full precision.
+template <typename Row>
+void WriteLoopCsv(const fs::path& path, const std::string& header, Row row) {
+  using T = FixtureTruth;
+  std::string text = header + "\n";
+  for (int i = 0; i < T::kLoopSamples; ++i) {
+    const double t = T::kPeriod * i / T::kLoopSamples;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", t);
+    text += buf;
+    for (double v : row(2 * T::kPi / T::kPeriod * t)) {
+      std::snprintf(buf, sizeof buf, ",%.17g", v);
+      text += buf;
+    }
+    text += "\n";
+  }
+  WriteText(path, text);
+}
 
 // The measured height field (5 x 5 grid, 10 mm spacing) of phase `phase`.
 inline data_io::Mesh HeightField(int phase) {
@@ -142,21 +163,16 @@ inline void WriteSyntheticRun(const fs::path& dir) {
   }
 
   // Loop.
-  std::string vp = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa\n";
-  std::string mon = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,abdomen_compartment.volume_m3\n";
-  for (int i = 0; i < T::kLoopSamples; ++i) {
-    const double t = T::kPeriod * i / T::kLoopSamples, w = 2 * T::kPi / T::kPeriod;
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g\n", t, T::kV0 + T::kB * std::sin(w * t),
-                  T::kP0 + T::kA * std::cos(w * t));
-    vp += buf;
-    const double P = T::kP0 + T::kSimAmplitude * std::sin(w * t);
-    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g\n", t, T::kV0 + T::kCompliance * (P - T::kP0), P,
-                  1e-3);
-    mon += buf;
-  }
-  WriteText(dir / "inputs/vp.csv", vp);
-  WriteText(dir / "simulate/monitors.csv", mon);
+  WriteLoopCsv(dir / "inputs/vp.csv", "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa",
+               [](double wt) {
+                 return std::vector<double>{T::kV0 + T::kB * std::sin(wt), T::kP0 + T::kA * std::cos(wt)};
+               });
+  WriteLoopCsv(dir / "simulate/monitors.csv",
+               "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,abdomen_compartment.volume_m3",
+               [](double wt) {
+                 const double P = T::kP0 + T::kSimAmplitude * std::sin(wt);
+                 return std::vector<double>{T::kV0 + T::kCompliance * (P - T::kP0), P, 1e-3};
+               });
 
   // Registration.
   nlohmann::json each = nlohmann::json::array();
