@@ -132,6 +132,10 @@ TEST_F(PhantomsTest, BadOptionsNameTheOption) {
   trunk.width_m = 0.1;
   EXPECT_FALSE(trunk.IsValid(&error));
   EXPECT_EQ(error, "width_m: must be in [0.15, 0.6] m");
+  trunk = TrunkOptions();
+  trunk.bucket_handle_deg = 95;
+  EXPECT_FALSE(trunk.IsValid(&error));
+  EXPECT_EQ(error, "bucket_handle_deg: must be in [0, 90] degrees (0: pump handle only)");
   SphereOptions sphere;
   sphere.nodes = 1000;
   EXPECT_FALSE(sphere.IsValid(&error));
