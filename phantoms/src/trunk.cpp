@@ -55,12 +55,12 @@ double MeshWithMeanEdgeAtMost(double target_m, Make make) {
 // starts at its neck (line row 0): the neck's horizontal tangent (about
 // lateral: pump handle, elevation swings the anterior end up and forward)
 // turned about +z towards the antero-posterior direction by
-// bucket_handle_deg (i / (n - 1)), graded from 0 at the first rib to the
-// full angle at the lowest. An axis near antero-posterior lifts the rib's
-// lateral part, which lies below the neck (the ribs slope down), up and
-// out: bucket handle, the lower rib cage widens (issue 12 item 4). The
-// left rib's axis is the right's mirror image (the neck tangents are
-// mirrored, and both turn towards +y).
+// bucket_handle_deg (i / (n - 1))^2, graded from 0 at the first rib to the
+// full angle at the lowest (the upper ribs stay mostly pump handle). An
+// axis near antero-posterior lifts the rib's lateral part, which lies below
+// the neck (the ribs slope down), up and out: bucket handle, the lower rib
+// cage widens (issue 12 item 4). The left rib's axis is the right's mirror
+// image (the neck tangents are mirrored, and both turn towards +y).
 Eigen::Vector3d RibHingeAxis(const Eigen::MatrixX3d& line, int i, int n, double bucket_handle_deg) {
   Eigen::Vector3d t = (line.row(1) - line.row(0)).transpose();
   t.z() = 0;

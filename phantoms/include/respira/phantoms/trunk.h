@@ -80,14 +80,16 @@ struct TrunkOptions {
   double rim_link_k_N_per_m = 5.0;         // each diaphragm rim link
   // Rib kinematics (issue 12 item 4): each costovertebral hinge axis is the
   // neck's horizontal tangent (pump handle) turned towards antero-posterior
-  // by this angle times i / (ribs - 1), rib i = 0 the first: upper ribs pump,
-  // lower ribs bucket-handle (their lateral parts rise and move out).
+  // by this angle times (i / (ribs - 1))^2, rib i = 0 the first: upper ribs
+  // pump, lower ribs bucket-handle (their lateral parts rise and move out).
   double bucket_handle_deg = 0.0;
   // Each link from a vertex of the dome's zone of apposition (outside the
   // end-expiratory lungs' foot, up to 0.05 height above the rim) to the
-  // nearest rib; 0: none. Both off by default: they widen the lower cage by
-  // a tenth of a millimetre only (the costal links hold the rib ends), while
-  // they cost the middle rib two thirds of its rise (see docs/PHYSIOLOGY.md).
+  // nearest rib; 0: none. Both off by default: with 90 degrees and 5 N/m the
+  // lower cage widens by 3.4 mm (20 mm trunk; 0.03 mm without), but the rib
+  // ends no longer rise (10 mm: lowest 0.2 mm, middle 0, against 10.4 and
+  // 3.8 mm),
+  // which the demo and calibration numbers rest on (docs/PHYSIOLOGY.md).
   double apposition_link_k_N_per_m = 0.0;
   double tendon_k_N_per_m = 2.3;           // all central tendon links together
   double wall_k_N_per_m = 3000.0;          // all abdominal wall LAFs together
