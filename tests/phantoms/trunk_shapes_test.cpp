@@ -137,18 +137,27 @@ TEST(TrunkShapes, CageSemiAxesInterpolatesBetweenRibs) {
   EXPECT_EQ(B, 0.11);
 }
 
+// The lungs: closed, outward, above the dome raised by the gap; their foot
+// reaches the footprint (normalised radius) and no farther: with 0.75 the
+// dome's lateral part is left free (the costophrenic recess).
 TEST(TrunkShapes, LungsAreClosedAboveTheDomeAndSkinIsOpenAtTheNeckOnly) {
   respira::phantoms::RibCage cage{{0.10, 0.14}, {0.07, 0.11}, {0.3, 0.036}, 0.06};
-  Eigen::MatrixX3d V;
-  MatrixX3i F;
-  respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, 0.012, &V, &F);
-  const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
-  EXPECT_EQ(topo.boundary_edges, 0);
-  EXPECT_TRUE(topo.oriented);
-  EXPECT_GT(respira::sim::MeshVolume(V, F), 0.0);
-  for (int i = 0; i < V.rows(); ++i) {  // above the dome raised by the gap
-    const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
-    EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
+  for (const auto& [inset_m, footprint] : {std::pair<double, double>{0.012, 1.0}, {0.03, 0.75}}) {
+    Eigen::MatrixX3d V;
+    MatrixX3i F;
+    respira::phantoms::MakeLungSurface(0.02, 0.12, 0.08, 0.0, 0.005, 0.07, 0.02, 0.19, cage, inset_m, footprint, &V,
+                                       &F);
+    const auto topo = respira::sim::AnalyzeSurface(F, static_cast<int>(V.rows()));
+    EXPECT_EQ(topo.boundary_edges, 0);
+    EXPECT_TRUE(topo.oriented);
+    EXPECT_GT(respira::sim::MeshVolume(V, F), 0.0);
+    double widest = 0;
+    for (int i = 0; i < V.rows(); ++i) {  // above the dome raised by the gap
+      const double r2 = std::pow(V(i, 0) / 0.12, 2) + std::pow(V(i, 1) / 0.08, 2);
+      widest = std::max(widest, std::sqrt(r2));
+      EXPECT_GE(V(i, 2), 0.005 + 0.07 * std::sqrt(std::max(0.0, 1 - r2)) - 1e-12);
+    }
+    EXPECT_NEAR(widest, footprint, 1e-9);  // the foot's equator ring
   }
   Eigen::MatrixX3d Vs;
   MatrixX3i Fs;

@@ -207,6 +207,34 @@ TEST(CollectReportData, SyntheticRunGivesTheKnownErrors) {
   EXPECT_EQ(d.inputs[0].sha256, "00ff");
 }
 
+// Issue 12 item 3: with lung mechanics monitored, the loop pairs the lung
+// volume with the pleural pressure (not the compartment's, listed first), in
+// the measured file and the monitors; the areas are those of the pleural
+// pressure: the measured ellipse's and 0 for the simulated straight line.
+TEST(CollectReportData, LoopPrefersThePleuralPressure) {
+  using T = FixtureTruth;
+  const fs::path dir = FreshDir("collect_pleural");
+  rr::testing::WriteSyntheticRun(dir);
+  const std::string header = "time_s,lungs.volume_m3,abdomen_compartment.pressure_Pa,lungs.pleural_pressure_Pa";
+  // Measured: the abdominal pressure in phase with the volume (no area), the
+  // pleural one a quarter period off (the ellipse, area pi A B).
+  rr::testing::WriteLoopCsv(dir / "inputs/vp.csv", header, [](double wt) {
+    return std::vector<double>{T::kV0 + T::kB * std::sin(wt), T::kA * std::sin(wt), -T::kP0 + T::kA * std::cos(wt)};
+  });
+  // Simulated: the other way round.
+  rr::testing::WriteLoopCsv(dir / "simulate/monitors.csv", header, [](double wt) {
+    const double P = -T::kP0 + T::kSimAmplitude * std::sin(wt);
+    return std::vector<double>{T::kV0 + T::kCompliance * (P + T::kP0), T::kA * std::cos(wt), P};
+  });
+  const rr::LoopData L = rr::CollectReportData(dir.string(), rr::ReportOptions{}).loop;
+  EXPECT_EQ(L.pressure_column, "lungs.pleural_pressure");  // names without the unit suffix
+  EXPECT_EQ(L.simulated_pressure_column, "lungs.pleural_pressure");
+  EXPECT_NEAR(L.hysteresis_area_measured_J,
+              0.5 * T::kLoopSamples * T::kA * T::kB * std::sin(2 * T::kPi / T::kLoopSamples), 1e-12);
+  EXPECT_NEAR(L.hysteresis_area_simulated_J, 0.0, 1e-12);
+  EXPECT_NEAR(L.compliance_m3_per_Pa, T::kCompliance, 1e-9 * T::kCompliance);
+}
+
 TEST(BuildReport, WritesJsonCsvAndVtkWithTheSameNumbers) {
   const fs::path dir = FreshDir("build");
   rr::testing::WriteSyntheticRun(dir);
