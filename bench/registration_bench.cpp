@@ -12,6 +12,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <ctime>
 #include <random>
 
 #include "registration/twin.h"
@@ -211,16 +212,25 @@ void BM_TrackFrames(benchmark::State& state) {
   respira::registration::RegistrationOptions o;
   o.track_bones_only = state.range(0) != 0;
   o.track_with_ceres = ceres;
-  double track_s = 0;
+  double track_s = 0, track_cpu_s = 0;
   for (auto _ : state) {
+    // CPU time of the tracking stage: Track's minus that of the reference
+    // registration alone (the same solve), since the machine may be loaded.
+    const std::clock_t c0 = std::clock();
+    respira::registration::RegistrationResult ref_fit;
+    respira::registration::Register(p, o, &ref_fit);
+    const std::clock_t c1 = std::clock();
     std::vector<respira::registration::RegistrationResult> out;
     const auto sum = respira::registration::Track(p, frames, o, &out);
+    const std::clock_t c2 = std::clock();
+    track_cpu_s = (static_cast<double>(c2 - c1) - static_cast<double>(c1 - c0)) / CLOCKS_PER_SEC;
     track_s = sum.stages.back().time_s;
     state.counters["outer_loops_per_frame"] = static_cast<double>(sum.stages.back().iterations) / frames.size();
     state.SetLabel(sum.termination_type);
   }
   state.counters["frames"] = static_cast<double>(frames.size());
   state.counters["frames_per_s"] = frames.size() / track_s;
+  state.counters["frames_per_cpu_s"] = frames.size() / track_cpu_s;
 }
 // Arguments: {0 full piecewise tracking, 1 bones only (track_bones_only)} x
 // {0 the fixed-structure Gauss-Newton, 1 the per-frame Ceres problem (reference)}.

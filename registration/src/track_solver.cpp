@@ -42,7 +42,10 @@ struct FrameSolver::Term {
 
 struct FrameSolver::Factor {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> sparse;
-  Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower> dense;
+  // Bones only: the priors make the normal equations positive definite, so
+  // a blocked Cholesky (several times faster than the pivoting LDLT); a
+  // failure is damped as any other.
+  Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> dense;
 };
 
 namespace {
@@ -240,6 +243,12 @@ FrameSolver::FrameSolver(const PiecewiseData& d, const RegistrationOptions& opti
     node_begin_.push_back(static_cast<int>(node_flat_.size()));
   }
   marker_weight_.assign(terms_.size(), 1.0);
+  link_index_.assign(terms_.size(), -1);
+  int num_links = 0;
+  for (size_t k = 0; k < terms_.size(); ++k)
+    if (terms_[k].kind == Term::kLength) link_index_[k] = num_links++;
+  link_side_.assign(num_links, 0);
+  link_excess_.assign(num_links, 0.0);
   for (const Term& t : terms_) max_local_ = std::max(max_local_, static_cast<int>(t.dof.size()));
   R_.resize(num_bodies_);
   RJr_.resize(num_bodies_);
@@ -351,6 +360,8 @@ double FrameSolver::Assemble(bool with_normal_equations) {
       } else {  // dead zone: only the part of |len - L| beyond `band` costs
         const double len = std::sqrt(P.squaredNorm() + 1e-30);
         const double e = len - t.length;
+        link_excess_[link_index_[k]] = std::abs(e) - t.band;  // > 0: outside the dead zone
+        if (with_normal_equations) link_side_[link_index_[k]] = std::abs(e) <= t.band ? 0 : (e > 0 ? 1 : -1);
         if (std::abs(e) <= t.band) continue;
         r = Eigen::Vector3d(t.inv_sigma * (e > 0 ? e - t.band : e + t.band), 0, 0);
         rows = 1;
@@ -405,60 +416,111 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
   FlagOutliers(d_, no_positions, measured, valid, options_, s);
   ToUnknowns(*s);
   Eigen::VectorXd dx(n_), x_prev(n_);
+  std::vector<int8_t> factored_links;  // the links' side of their dead zone when last factorised
   for (int outer = 0; outer < max_outer; ++outer) {
     rep.iterations = outer + 1;
     SetMarkers(measured, valid, s->outlier);
     bool converged = false;
     double cost = Assemble(true);
     SaveDiagonal();
+    base_excess_ = link_excess_;
     double lambda = kInitialDamping;
-    int factor_age = -1;  // steps since the last factorisation (-1: none this loop)
+    bool refactor = true;
+    int chord = 0;           // steps taken with the current factorisation
+    double last_step = 0;    // the previous full chord step of this factorisation (0: none)
     for (int it = 0; it < kMaxGaussNewton; ++it) {
       ++rep.solver_iterations;
       bool solved = true;
-      if (factor_age < 0 || factor_age >= kChordSteps) {
+      if (refactor) {
         for (int k = 0; k < n_; ++k) h_[diag_slot_[k]] = diag_[k] * (1 + lambda);
-        solved = bones_only_ ? (factor_->dense.compute(Hd_), factor_->dense.info() == Eigen::Success)
-                             : (factor_->sparse.factorize(H_), factor_->sparse.info() == Eigen::Success);
+        solved = Factorize();
         ++rep.factorizations;
-        factor_age = 0;
+        factored_links = link_side_;
+        refactor = false;
+        chord = 0;
+        last_step = 0;
       }
-      ++factor_age;
-      if (solved) dx = bones_only_ ? Eigen::VectorXd(factor_->dense.solve(-g_))
-                                   : Eigen::VectorXd(factor_->sparse.solve(-g_));
+      if (solved) dx = SolveFactored(-g_);
       if (!solved || !dx.allFinite()) {
         lambda *= 10;
-        factor_age = -1;
+        refactor = true;
         continue;
       }
-      // The largest move of a point: rotations over a 0.2 m lever.
-      double step = 0;
-      for (int k = 0; k < n_; ++k)
-        step = std::max(step, std::abs(dx(k)) * (k < 6 * num_bodies_ && k % 6 < 3 ? 0.2 : 1.0));
+      ++chord;
+      const double step = StepLength(dx);
       x_prev = x_;
       x_ += dx;
       if (step < kStepTolerance_m && lambda <= kInitialDamping) {
         // A chord step converges linearly and can be small far from the
-        // minimum: converged only on a step of freshly factorised equations.
-        if (factor_age == 1) {
+        // minimum: converged on a step of freshly factorised equations, or on
+        // a chord step whose contraction theta bounds the distance left
+        // (theta / (1 - theta) * step, below the step for theta < 1/2).
+        if (chord == 1 || (last_step > 0 && step < kMaxChordContraction * last_step)) {
           converged = true;
           break;
         }
-        factor_age = -1;
+        refactor = true;
+        last_step = 0;
         continue;
       }
-      const double next = Assemble(false);
+      double next = Assemble(false);
+      double alpha = 1;
+      if (next > cost) {
+        // A refused step has mostly pushed a link through its dead zone's
+        // edge: a kink the Gauss-Newton model does not see, beyond which the
+        // link costs with sigma 0.1 mm. The line's minimum then lies just
+        // past the first edge crossed, at alpha_c (linear in the links'
+        // excess lengths): there the model phi(a) = cost + slope (a - a^2 / 2)
+        // plus the link's stiffness K (a - alpha_c)^2 / 2, K from phi(1), is
+        // least. A cost evaluation, where damping costs a factorisation.
+        const double slope = g_.dot(dx);
+        double alpha_c = 1;
+        for (size_t q = 0; q < link_excess_.size(); ++q) {
+          const double e0 = base_excess_[q], e1 = link_excess_[q];
+          if (e0 <= 0 && e1 > 0) alpha_c = std::min(alpha_c, -e0 / (e1 - e0));
+        }
+        const double model1 = cost + 0.5 * slope;
+        if (alpha_c < 1 && next > model1) {
+          const double K = 2 * (next - model1) / ((1 - alpha_c) * (1 - alpha_c));
+          alpha = (K * alpha_c - slope) / (K - slope);
+          x_ = x_prev + alpha * dx;
+          next = Assemble(false);
+          if (next > cost) {
+            alpha = alpha_c;
+            x_ = x_prev + alpha * dx;
+            next = Assemble(false);
+          }
+        }
+        // Otherwise (or still refused) backtracking from the quadratic
+        // through cost, the slope g.dx and next.
+        for (int k = 0; k < kBacktracks && next > cost; ++k) {
+          const double curv = next - cost - alpha * slope;  // phi(a) ~ cost + a slope + curv (a / alpha)^2
+          double a = curv > 0 ? -slope * alpha * alpha / (2 * curv) : 0.5 * alpha;
+          a = std::clamp(a, 0.1 * alpha, 0.5 * alpha);
+          alpha = a;
+          x_ = x_prev + alpha * dx;
+          next = Assemble(false);
+        }
+      }
       if (next <= cost) {  // accepted: back towards Gauss-Newton (a fresh factorisation when damped)
         cost = Assemble(true);
         SaveDiagonal();
+        base_excess_ = link_excess_;
         if (lambda > kInitialDamping) {
           lambda = std::max(kInitialDamping, 0.1 * lambda);
-          factor_age = -1;
+          refactor = true;
         }
-      } else {  // rejected: damped more (Levenberg-Marquardt), refactorised at this point
+        // The factorisation is stale once a link crossed its dead zone's
+        // edge (its stiff term appeared or vanished), the chord steps stop
+        // contracting, or after kChordSteps.
+        if (link_side_ != factored_links || chord >= kChordSteps || alpha < 1 ||
+            (last_step > 0 && step > kMaxChordContraction * last_step))
+          refactor = true;
+        last_step = alpha == 1 ? step : 0;
+      } else {  // still refused: damped more (Levenberg-Marquardt), refactorised at this point
         x_ = x_prev;
         lambda *= 10;
-        factor_age = -1;
+        refactor = true;
       }
     }
     if (!x_.allFinite()) {
@@ -477,6 +539,28 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
   rep.termination_type = "no_convergence";
   rep.message = "the frame's outer loops (outliers re-flagged) or Gauss-Newton steps ran out";
   return rep;
+}
+
+double FrameSolver::StepLength(const Eigen::VectorXd& dx) const {
+  // The largest move of a point: rotations over a 0.2 m lever.
+  double step = 0;
+  for (int k = 0; k < n_; ++k)
+    step = std::max(step, std::abs(dx(k)) * (k < 6 * num_bodies_ && k % 6 < 3 ? 0.2 : 1.0));
+  return step;
+}
+
+bool FrameSolver::Factorize() {
+  if (bones_only_) {
+    factor_->dense.compute(Hd_);
+    return factor_->dense.info() == Eigen::Success;
+  }
+  factor_->sparse.factorize(H_);
+  return factor_->sparse.info() == Eigen::Success;
+}
+
+Eigen::VectorXd FrameSolver::SolveFactored(const Eigen::VectorXd& b) const {
+  if (bones_only_) return factor_->dense.solve(b);
+  return factor_->sparse.solve(b);
 }
 
 }  // namespace respira::registration::internal

@@ -5,7 +5,7 @@
 // of RunPiecewise at the final stiffness (the same terms, weights and priors,
 // the scale held) has a fixed residual layout and the Gauss-Newton normal
 // equations J^T W J a fixed sparsity. FrameSolver lays the terms out and
-// analyses that pattern once (Eigen SimplicialLDLT, AMD ordering; a dense LDLT
+// analyses that pattern once (Eigen SimplicialLDLT, AMD ordering; a dense LLT
 // for bones only, 6 unknowns per bone); each frame then runs Gauss-Newton
 // from the previous frame's state:
 //   - the Huber loss of the markers as IRLS weights (the same minimum as
@@ -14,16 +14,20 @@
 //     d(R(w) m)/dw = -R [m]x Jr(w), Jr the right Jacobian of SO(3);
 //   - the graph smoothness and all priors are linear: their part of the
 //     normal equations is assembled once;
-//   - the factorisation reused for kChordSteps steps (the steps after the
-//     first from a warm start are small corrections);
-//   - Levenberg-Marquardt damping (as Ceres' trust region): a step that
-//     raises the cost is refused and damped (the elastic links' dead zone is
-//     a kink that the Gauss-Newton model cannot see);
-//   - converged when the largest step of freshly factorised equations is
-//     below kStepTolerance_m (rotations times a 0.2 m lever; 1 um, a
-//     thousandth of the marker noise) at the initial damping; then the
-//     outliers are re-flagged and, when a flag changed, the frame solved
-//     again (at most max_outer times).
+//   - the factorisation reused (chord steps) while no link crossed its dead
+//     zone's edge and the steps contract by kMaxChordContraction, for at
+//     most kChordSteps steps;
+//   - a step that raises the cost has mostly pushed a link through its
+//     dead zone's edge (a kink the Gauss-Newton model cannot see): a line
+//     search along it to just past the first edge crossed, then
+//     backtracking; only a step still refused is damped (Levenberg-
+//     Marquardt, refactorised);
+//   - converged when the largest step (rotations times a 0.2 m lever) is
+//     below kStepTolerance_m (1 um, a thousandth of the marker noise) at
+//     the initial damping, on freshly factorised equations or on a chord
+//     step contracting by kMaxChordContraction (the distance left is then
+//     below the step); then the outliers are re-flagged and, when a flag
+//     changed, the frame solved again (at most max_outer times).
 // Same input, same output: no threads, a fixed summation order.
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -63,14 +67,23 @@ class FrameSolver {
 
   static constexpr int kMaxGaussNewton = 25;
   // Levenberg-Marquardt damping of the diagonal, H_kk (1 + lambda): from
-  // nearly Gauss-Newton, x10 on a step that raised the cost, /10 on one that
-  // lowered it.
-  static constexpr double kInitialDamping = 1e-4;
-  // Steps taken with one factorisation (chord steps: the normal equations
-  // of a few steps back, the gradient of this one); a refused step or a
-  // change of damping refactorises.
+  // nearly Gauss-Newton, x10 on a step that the line search could not
+  // save, /10 on one that lowered the cost. Small: the joints' stiff terms
+  // (sigma 0.1 mm) put large values on the bones' diagonal while a bone's
+  // rotation about its joint is soft, so a damping of 1e-4 (the earlier
+  // value) already slowed Gauss-Newton to a linear rate of about 1/3.
+  static constexpr double kInitialDamping = 1e-9;
+  // Steps taken with one factorisation at most (chord steps: the normal
+  // equations of a few steps back, the gradient of this one); a refused
+  // step, a change of damping or of the links' sides refactorises.
   static constexpr int kChordSteps = 4;
   static constexpr double kStepTolerance_m = 1e-6;
+  // A chord step at most this fraction of the previous one: contracting
+  // fast enough to go on with the factorisation (and, below the tolerance,
+  // to stop on).
+  static constexpr double kMaxChordContraction = 0.5;
+  // Shorter steps along a refused step's direction before it is damped.
+  static constexpr int kBacktracks = 3;
 
   struct Term;
 
@@ -79,6 +92,9 @@ class FrameSolver {
   double Assemble(bool with_normal_equations);
   void ToUnknowns(const PiecewiseState& s);
   void SaveDiagonal();  // diag_ from h_
+  double StepLength(const Eigen::VectorXd& dx) const;
+  bool Factorize();  // the normal equations h_ as they are (damped)
+  Eigen::VectorXd SolveFactored(const Eigen::VectorXd& b) const;
   void FromUnknowns(PiecewiseState* s) const;
   void SetMarkers(const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
                   const std::vector<uint8_t>& outlier);
@@ -90,6 +106,10 @@ class FrameSolver {
   int max_local_ = 0;  // the most unknowns of one term
   std::vector<Term> terms_;
   std::vector<double> marker_weight_;  // per term: 1 active, 0 missing/outlier (markers only)
+  std::vector<int> link_index_;        // per term: its index among the link (kLength) terms, -1 otherwise
+  std::vector<double> link_excess_;    // per link at the last Assemble: |length - rest| - band (m)
+  std::vector<double> base_excess_;    // the same at the current iterate
+  std::vector<int8_t> link_side_;      // per link at the last Assemble(true): -1 short, 0 dead zone, 1 long
   // Linear terms (smoothness, priors): fixed normal-equation values, and what
   // the gradient needs: edges (dof a, dof b, 1/sigma^2), priors (dof, centre, 1/sigma^2).
   std::vector<double> h_const_;
