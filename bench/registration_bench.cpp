@@ -226,7 +226,7 @@ void BM_TrackFrames(benchmark::State& state) {
     track_cpu_s = (static_cast<double>(c2 - c1) - static_cast<double>(c1 - c0)) / CLOCKS_PER_SEC;
     track_s = sum.stages.back().time_s;
     state.counters["outer_loops_per_frame"] = static_cast<double>(sum.stages.back().iterations) / frames.size();
-    state.SetLabel(sum.termination_type);
+    state.SetLabel(sum.termination_type + "; " + sum.stages.back().message);
   }
   state.counters["frames"] = static_cast<double>(frames.size());
   state.counters["frames_per_s"] = frames.size() / track_s;

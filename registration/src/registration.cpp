@@ -644,6 +644,7 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   std::unique_ptr<internal::FrameSolver> solver;
   if (!options.track_with_ceres) solver = std::make_unique<internal::FrameSolver>(d, track_options, s);
   double worst_rms = 0;
+  long solver_steps = 0, factorizations = 0;  // summed over the frames
   for (size_t f = 0; f < frames.size(); ++f) {
     const MarkerFrame& frame = frames[f];
     RegistrationResult r;
@@ -664,6 +665,8 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
                  : internal::RunPiecewise(&d, frame.measured_m, use, track_options,
                                           internal::kFinalStiffnessStep, max_outer, &s);
       st.iterations += pr.iterations;
+      solver_steps += pr.solver_iterations;
+      factorizations += pr.factorizations;
       if (pr.termination_type != "converged") {
         st.termination_type = Worse(st.termination_type, pr.termination_type);
         st.message = "frame " + std::to_string(f) + ": " + pr.message;
@@ -685,7 +688,11 @@ RegistrationSummary Track(const RegistrationProblem& problem, const std::vector<
   st.time_s = Seconds(t0);
   if (st.message.empty())
     st.message = Fmt("%.0f frames, worst inlier marker RMS %.2f mm", static_cast<double>(frames.size()),
-                     1e3 * worst_rms);
+                     1e3 * worst_rms) +
+                 (solver ? Fmt("; %.2f Gauss-Newton steps and %.2f factorisations per frame",
+                               static_cast<double>(solver_steps) / std::max<size_t>(1, frames.size()),
+                               static_cast<double>(factorizations) / std::max<size_t>(1, frames.size()))
+                         : std::string());
   summary.termination_type = Worse(summary.termination_type, st.termination_type);
   summary.stages.push_back(st);
   summary.message = "tracking: " + st.message;
