@@ -3,6 +3,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
@@ -246,9 +247,14 @@ FrameSolver::FrameSolver(const PiecewiseData& d, const RegistrationOptions& opti
   link_index_.assign(terms_.size(), -1);
   int num_links = 0;
   for (size_t k = 0; k < terms_.size(); ++k)
-    if (terms_[k].kind == Term::kLength) link_index_[k] = num_links++;
+    if (terms_[k].kind == Term::kLength) {
+      link_index_[k] = num_links++;
+      link_term_.push_back(static_cast<int>(k));
+    }
   link_side_.assign(num_links, 0);
   link_excess_.assign(num_links, 0.0);
+  link_row_.assign(num_links, Eigen::VectorXd());
+  factored_row_.assign(num_links, Eigen::VectorXd());
   for (const Term& t : terms_) max_local_ = std::max(max_local_, static_cast<int>(t.dof.size()));
   R_.resize(num_bodies_);
   RJr_.resize(num_bodies_);
@@ -365,7 +371,10 @@ double FrameSolver::Assemble(bool with_normal_equations) {
         if (std::abs(e) <= t.band) continue;
         r = Eigen::Vector3d(t.inv_sigma * (e > 0 ? e - t.band : e + t.band), 0, 0);
         rows = 1;
-        if (with_normal_equations) J.row(0) = (t.inv_sigma / len) * (P.transpose() * J);
+        if (with_normal_equations) {
+          J.row(0) = (t.inv_sigma / len) * (P.transpose() * J);
+          link_row_[link_index_[k]] = J.row(0).transpose();
+        }
       }
     }
     const double s2 = r.head(rows).squaredNorm();
@@ -436,11 +445,13 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
         solved = Factorize();
         ++rep.factorizations;
         factored_links = link_side_;
+        for (size_t q = 0; q < link_side_.size(); ++q)
+          if (link_side_[q] != 0) factored_row_[q] = link_row_[q];
         refactor = false;
         chord = 0;
         last_step = 0;
       }
-      if (solved) dx = SolveFactored(-g_);
+      if (solved) dx = SolveWithLinkUpdates(-g_, factored_links);
       if (!solved || !dx.allFinite()) {
         lambda *= 10;
         refactor = true;
@@ -510,10 +521,11 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
           lambda = std::max(kInitialDamping, 0.1 * lambda);
           refactor = true;
         }
-        // The factorisation is stale once a link crossed its dead zone's
-        // edge (its stiff term appeared or vanished), the chord steps stop
-        // contracting, or after kChordSteps.
-        if (link_side_ != factored_links || chord >= kChordSteps || alpha < 1 ||
+        // The factorisation is stale once more than kMaxLinkUpdates links
+        // crossed their dead zone's edge (fewer are low-rank updates,
+        // SolveWithLinkUpdates), the chord steps stop contracting, or after
+        // kChordSteps.
+        if (LinkUpdates(factored_links) < 0 || chord >= kChordSteps ||
             (last_step > 0 && step > kMaxChordContraction * last_step))
           refactor = true;
         last_step = alpha == 1 ? step : 0;
@@ -549,6 +561,42 @@ double FrameSolver::StepLength(const Eigen::VectorXd& dx) const {
   return step;
 }
 
+int FrameSolver::LinkUpdates(const std::vector<int8_t>& factored) const {
+  int k = 0;
+  for (size_t q = 0; q < link_side_.size(); ++q) {
+    if (link_side_[q] == factored[q]) continue;
+    if (link_side_[q] != 0 && factored[q] != 0) return -1;  // from long to short at once: refactorise
+    ++k;
+  }
+  return k <= kMaxLinkUpdates ? k : -1;
+}
+
+Eigen::VectorXd FrameSolver::SolveWithLinkUpdates(const Eigen::VectorXd& b, const std::vector<int8_t>& factored) {
+  Eigen::VectorXd y = SolveFactored(b);
+  const int k = LinkUpdates(factored);
+  if (k <= 0) return y;
+  // The normal equations are the factorised A plus (a link now outside
+  // its dead zone) or minus (one now inside) the rank-1 terms u u^T of the
+  // links that crossed an edge since: Woodbury's identity,
+  // (A + U S U^T)^-1 b = y - Z (S + U^T Z)^-1 U^T y, y = A^-1 b, Z = A^-1 U.
+  Eigen::MatrixXd U = Eigen::MatrixXd::Zero(n_, k);
+  Eigen::VectorXd S(k);
+  int c = 0;
+  for (size_t q = 0; q < link_side_.size(); ++q) {
+    if (link_side_[q] == factored[q]) continue;
+    const bool added = link_side_[q] != 0;
+    const Eigen::VectorXd& row = added ? link_row_[q] : factored_row_[q];
+    const Term& t = terms_[link_term_[q]];
+    for (size_t i = 0; i < t.dof.size(); ++i) U(t.dof[i], c) += row(static_cast<Eigen::Index>(i));
+    S(c) = added ? 1.0 : -1.0;
+    ++c;
+  }
+  const Eigen::MatrixXd Z = SolveFactored(U);
+  Eigen::MatrixXd C = U.transpose() * Z;
+  C.diagonal() += S;
+  return y - Z * C.partialPivLu().solve(U.transpose() * y);
+}
+
 bool FrameSolver::Factorize() {
   if (bones_only_) {
     factor_->dense.compute(Hd_);
@@ -558,7 +606,7 @@ bool FrameSolver::Factorize() {
   return factor_->sparse.info() == Eigen::Success;
 }
 
-Eigen::VectorXd FrameSolver::SolveFactored(const Eigen::VectorXd& b) const {
+Eigen::MatrixXd FrameSolver::SolveFactored(const Eigen::MatrixXd& b) const {
   if (bones_only_) return factor_->dense.solve(b);
   return factor_->sparse.solve(b);
 }

@@ -84,6 +84,9 @@ class FrameSolver {
   static constexpr double kMaxChordContraction = 0.5;
   // Shorter steps along a refused step's direction before it is damped.
   static constexpr int kBacktracks = 3;
+  // At most this many links crossing their dead zone's edge are rank-1
+  // updates of the factorisation (Woodbury: a solve each), more refactorise.
+  static constexpr int kMaxLinkUpdates = 8;
 
   struct Term;
 
@@ -94,7 +97,13 @@ class FrameSolver {
   void SaveDiagonal();  // diag_ from h_
   double StepLength(const Eigen::VectorXd& dx) const;
   bool Factorize();  // the normal equations h_ as they are (damped)
-  Eigen::VectorXd SolveFactored(const Eigen::VectorXd& b) const;
+  Eigen::MatrixXd SolveFactored(const Eigen::MatrixXd& b) const;
+  // The links that crossed a dead zone's edge since the factorisation
+  // (sides `factored`), or -1 when too many (or one went from long to short).
+  int LinkUpdates(const std::vector<int8_t>& factored) const;
+  // The step of the current normal equations from the factorisation and
+  // those links' rank-1 terms.
+  Eigen::VectorXd SolveWithLinkUpdates(const Eigen::VectorXd& b, const std::vector<int8_t>& factored);
   void FromUnknowns(PiecewiseState* s) const;
   void SetMarkers(const std::vector<Eigen::Vector3d>& measured, const std::vector<uint8_t>& valid,
                   const std::vector<uint8_t>& outlier);
@@ -109,6 +118,9 @@ class FrameSolver {
   std::vector<int> link_index_;        // per term: its index among the link (kLength) terms, -1 otherwise
   std::vector<double> link_excess_;    // per link at the last Assemble: |length - rest| - band (m)
   std::vector<double> base_excess_;    // the same at the current iterate
+  std::vector<int> link_term_;                // per link: its term
+  std::vector<Eigen::VectorXd> link_row_;     // per link: its Jacobian row (term's unknowns) at the last Assemble(true)
+  std::vector<Eigen::VectorXd> factored_row_;  // the same when last factorised (links then outside)
   std::vector<int8_t> link_side_;      // per link at the last Assemble(true): -1 short, 0 dead zone, 1 long
   // Linear terms (smoothness, priors): fixed normal-equation values, and what
   // the gradient needs: edges (dof a, dof b, 1/sigma^2), priors (dof, centre, 1/sigma^2).
