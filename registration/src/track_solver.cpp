@@ -526,7 +526,7 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
         // SolveWithLinkUpdates), the chord steps stop contracting, or after
         // kChordSteps.
         if (LinkUpdates(factored_links) < 0 || chord >= kChordSteps ||
-            (last_step > 0 && step > kMaxChordContraction * last_step))
+            (last_step > 0 && step > kRefactorContraction * last_step))
           refactor = true;
         last_step = alpha == 1 ? step : 0;
       } else {  // still refused: damped more (Levenberg-Marquardt), refactorised at this point

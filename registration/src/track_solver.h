@@ -76,12 +76,14 @@ class FrameSolver {
   // Steps taken with one factorisation at most (chord steps: the normal
   // equations of a few steps back, the gradient of this one); a refused
   // step, a change of damping or of the links' sides refactorises.
-  static constexpr int kChordSteps = 4;
+  static constexpr int kChordSteps = 8;
   static constexpr double kStepTolerance_m = 1e-6;
-  // A chord step at most this fraction of the previous one: contracting
-  // fast enough to go on with the factorisation (and, below the tolerance,
-  // to stop on).
+  // A chord step at most this fraction of the previous one, below the
+  // tolerance, is one to stop on (the distance left is below the step).
   static constexpr double kMaxChordContraction = 0.5;
+  // A chord step above this fraction of the previous one refactorises (a
+  // step costs a solve, a factorisation about ten).
+  static constexpr double kRefactorContraction = 0.7;
   // Shorter steps along a refused step's direction before it is damped.
   static constexpr int kBacktracks = 3;
   // At most this many links crossing their dead zone's edge are rank-1

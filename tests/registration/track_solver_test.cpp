@@ -79,8 +79,30 @@ void CheckGradient(bool bones_only) {
   EXPECT_GT(cost, 0);
 }
 
+// One frame solved from the state away from the fit: converged to a
+// stationary point of the cost (the gradient a millionth of the start's),
+// with few factorisations (the links' dead-zone crossings are low-rank
+// updates, the chord steps reuse a factorisation).
+void CheckSolve(bool bones_only, int max_factorizations) {
+  TrackCase u = MakeTrackCase(bones_only, 7);
+  RegistrationOptions o;
+  internal::FrameSolver solver(u.d, o, u.s);
+  Eigen::VectorXd g0, g1;
+  solver.Cost(u.measured, u.valid, u.s, &g0);
+  const internal::PiecewiseReport rep = solver.Solve(u.measured, u.valid, 4, &u.s);
+  const double cost = solver.Cost(u.measured, u.valid, u.s, &g1);
+  std::printf("%s: %s, %d outer loops, %d Gauss-Newton steps, %d factorisations, cost %.6g, |g| %.3g -> %.3g\n",
+              bones_only ? "bones only" : "full", rep.termination_type.c_str(), rep.iterations,
+              rep.solver_iterations, rep.factorizations, cost, g0.norm(), g1.norm());
+  EXPECT_EQ(rep.termination_type, "converged") << rep.message;
+  EXPECT_LE(g1.norm(), 1e-6 * g0.norm());
+  EXPECT_LE(rep.factorizations, max_factorizations);
+}
+
 TEST(TrackSolver, GradientMatchesCentralDifferences) { CheckGradient(false); }
 TEST(TrackSolver, BonesOnlyGradientMatchesCentralDifferences) { CheckGradient(true); }
+TEST(TrackSolver, FrameConvergesToAStationaryPoint) { CheckSolve(false, 100); }
+TEST(TrackSolver, BonesOnlyFrameConvergesToAStationaryPoint) { CheckSolve(true, 100); }
 
 }  // namespace
 }  // namespace respira::registration::testing
