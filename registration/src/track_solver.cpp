@@ -523,9 +523,10 @@ PiecewiseReport FrameSolver::Solve(const std::vector<Eigen::Vector3d>& measured,
         }
         // The factorisation is stale once more than kMaxLinkUpdates links
         // crossed their dead zone's edge (fewer are low-rank updates,
-        // SolveWithLinkUpdates), the chord steps stop contracting, or after
-        // kChordSteps.
-        if (LinkUpdates(factored_links) < 0 || chord >= kChordSteps ||
+        // SolveWithLinkUpdates), the line search cut the step below
+        // kRefactorStep (a poor direction), the chord steps stop
+        // contracting, or after kChordSteps.
+        if (LinkUpdates(factored_links) < 0 || chord >= kChordSteps || alpha < kRefactorStep ||
             (last_step > 0 && step > kRefactorContraction * last_step))
           refactor = true;
         last_step = alpha == 1 ? step : 0;

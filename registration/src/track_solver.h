@@ -84,6 +84,8 @@ class FrameSolver {
   // A chord step above this fraction of the previous one refactorises (a
   // step costs a solve, a factorisation about ten).
   static constexpr double kRefactorContraction = 0.7;
+  // A step that the line search shortened below this fraction refactorises.
+  static constexpr double kRefactorStep = 0.1;
   // Shorter steps along a refused step's direction before it is damped.
   static constexpr int kBacktracks = 3;
   // At most this many links crossing their dead zone's edge are rank-1
