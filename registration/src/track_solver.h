@@ -75,7 +75,8 @@ class FrameSolver {
   static constexpr double kInitialDamping = 1e-9;
   // Steps taken with one factorisation at most (chord steps: the normal
   // equations of a few steps back, the gradient of this one); a refused
-  // step, a change of damping or of the links' sides refactorises.
+  // step, a change of damping, or more link side changes than
+  // kMaxLinkUpdates refactorises.
   static constexpr int kChordSteps = 8;
   static constexpr double kStepTolerance_m = 1e-6;
   // A chord step at most this fraction of the previous one, below the
