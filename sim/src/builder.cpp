@@ -192,6 +192,28 @@ void ModelBuilder::AddContact(const std::string& name, const std::string& a, con
   contacts_.push_back({name, a, b, margin_m});
 }
 
+void ModelBuilder::SetCompartmentContentsDensity(const std::string& name, double density_kg_per_m3) {
+  if (!(density_kg_per_m3 > 0) || !std::isfinite(density_kg_per_m3))
+    throw ModelError("compartment '" + name + "': the contents' density must be > 0 and finite");
+  contents_density_[name] = density_kg_per_m3;
+}
+
+void ModelBuilder::AddPlaneObstacle(const std::string& name, const std::string& region,
+                                    const Eigen::Vector3d& point_m, const Eigen::Vector3d& normal,
+                                    double margin_m) {
+  if (!(margin_m >= 0) || !std::isfinite(margin_m))
+    throw ModelError("plane obstacle '" + name + "': margin_m must be >= 0");
+  if (!point_m.allFinite()) throw ModelError("plane obstacle '" + name + "': point_m must be finite");
+  if (!normal.allFinite() || !(normal.norm() > 0))
+    throw ModelError("plane obstacle '" + name + "': the normal must be finite and non-zero");
+  PlaneObstacle p;
+  p.name = name;
+  p.point_m = point_m;
+  p.unit_normal = normal.normalized();
+  p.margin_m = margin_m;
+  planes_.push_back({region, std::move(p)});
+}
+
 void ModelBuilder::AddMuscleContraction(const std::string& region, const std::vector<int>& rim_a,
                                         const std::vector<int>& rim_b, const Eigen::Vector3d& direction,
                                         double k, const Activation& activation, const FibreOptions& fibres) {
@@ -529,6 +551,18 @@ Model<double> ModelBuilder::Build() const {
       throw ModelError("contact '" + pc.name + "': region '" + pc.b + "' must be a closed surface");
     m.contacts.push_back({pc.name, m.regions[ra].elements, m.regions[rb].triangles, pc.margin_m});
   }
+  for (const auto& [name, density] : contents_density_) {
+    bool known = false;
+    for (const PendingCompartment& pc : compartments_) known |= pc.name == name;
+    if (!known) throw ModelError("compartment '" + name + "': a contents density for no such compartment");
+  }
+  for (const PendingPlane& pp : planes_) {
+    const int r = m.FindRegion(pp.region);
+    if (r < 0) throw ModelError("plane obstacle '" + pp.plane.name + "': unknown region '" + pp.region + "'");
+    PlaneObstacle plane = pp.plane;
+    plane.elements = m.regions[r].elements;
+    m.planes.push_back(std::move(plane));
+  }
   for (const PendingMuscle& pm : muscles_) {
     const std::string what = "muscle '" + pm.region + "'";
     const int r = m.FindRegion(pm.region);
@@ -586,6 +620,8 @@ Model<double> ModelBuilder::Build() const {
       throw ModelError("compartment '" + pc.name +
                        "': the enclosed volume is not positive (are the triangles oriented inwards?)");
     c.tolerance_m3 = pc.tolerance_relative * c.target_volume_m3;
+    if (auto d = contents_density_.find(pc.name); d != contents_density_.end())
+      c.contents_density_kg_per_m3 = d->second;
     BuildContourIndex(c.triangles, &c.vertices, &c.corner_offset, &c.corner);
     m.compartments.push_back(std::move(c));
   }

@@ -73,6 +73,9 @@ class ModelBuilder {
                      double tolerance_relative = 1e-12);
 
   void SetGravity(const Eigen::Vector3d& g_m_per_s2) { gravity_ = g_m_per_s2; }
+  // The density of compartment `name`'s contents (> 0): under gravity their
+  // weight loads its wall as a hydrostatic pressure gradient (hydrostatic.h).
+  void SetCompartmentContentsDensity(const std::string& name, double density_kg_per_m3);
   void Fix(const std::vector<Index>& elements);
   void AddLocalForce(LocalForce f);
   // Pressure load on the closed surface of the named region.
@@ -103,6 +106,11 @@ class ModelBuilder {
   // surface (kept margin_m outside it).
   void AddContact(const std::string& name, const std::string& region_a, const std::string& region_b,
                   double margin_m = 0.0);
+  // A plane obstacle (contact.h): no element of `region` may go behind the
+  // plane through point_m with normal `normal` (any length > 0; the side it
+  // points to is free), kept margin_m in front of it.
+  void AddPlaneObstacle(const std::string& name, const std::string& region, const Eigen::Vector3d& point_m,
+                        const Eigen::Vector3d& normal, double margin_m = 0.0);
   // Contraction of a muscular region along fibres given by two attachment
   // rims (mesh vertex indices of the region) or, if the rims are empty, by a
   // constant direction. k: the contraction LAF stiffness at full activation.
@@ -193,6 +201,12 @@ class ModelBuilder {
   std::vector<PendingMuscle> muscles_;
   std::vector<PendingLayer> layers_;
   std::vector<PendingContact> contacts_;
+  struct PendingPlane {
+    std::string region;
+    PlaneObstacle plane;
+  };
+  std::vector<PendingPlane> planes_;
+  std::map<std::string, double> contents_density_;  // compartment name -> kg/m^3
   Eigen::Vector3d gravity_ = Eigen::Vector3d::Zero();
 };
 

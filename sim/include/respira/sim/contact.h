@@ -174,6 +174,43 @@ ContactResult ProjectOutOfSurface(Matrix3X<T>* x, const std::vector<uint8_t>& pi
                                   const std::vector<Index>& elements, const Triangles& surface, double margin_m,
                                   SurfaceSearch* search = nullptr, const ParallelOptions& par = ParallelOptions{});
 
+// A plane obstacle (a table under a supine body, a floor): every listed
+// element stays on the side the unit normal points to, at least margin_m
+// from the plane: n . (x - point_m) >= margin_m. A support without friction:
+// the projection moves an element along n only, and the step's velocity
+// update turns the move into the (inelastic) contact impulse, like the
+// surface contact above.
+struct PlaneObstacle {
+  std::string name;
+  std::vector<Index> elements;
+  Eigen::Vector3d point_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d unit_normal = Eigen::Vector3d::UnitY();
+  double margin_m = 0.0;
+};
+
+// Moves every listed, unpinned element closer than margin_m to the plane (or
+// behind it) onto n . (x - p) = margin_m. Returns the number moved (and the
+// largest depth below the margin in *max_depth_m if given). Differentiable:
+// the test runs on the value, the move x -= (n . (x - p) - margin) n in T.
+template <typename T>
+int ProjectAbovePlane(Matrix3X<T>* x, const std::vector<uint8_t>& pinned, const PlaneObstacle& plane,
+                      double* max_depth_m = nullptr) {
+  int moved = 0;
+  double deepest = 0.0;
+  const Vec3<T> n = plane.unit_normal.template cast<T>();
+  const T offset = T(plane.unit_normal.dot(plane.point_m) + plane.margin_m);
+  for (Index e : plane.elements) {
+    if (!pinned.empty() && pinned[e]) continue;
+    const T gap = n.dot(x->col(e)) - offset;
+    if (!(ValueOf(gap) < 0.0)) continue;
+    deepest = std::max(deepest, -ValueOf(gap));
+    x->col(e) -= gap * n;
+    ++moved;
+  }
+  if (max_depth_m) *max_depth_m = deepest;
+  return moved;
+}
+
 // ---------------------------------------------------------------------------
 // Implementation (templates).
 

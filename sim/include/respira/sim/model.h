@@ -68,6 +68,9 @@ struct Compartment {
   Triangles triangles;          // global indices, outward
   T target_volume_m3 = T(0);
   double tolerance_m3 = 0.0;    // |V - target| allowed after the constraint sweep
+  // Density of the contents: under gravity their weight loads the wall as a
+  // hydrostatic pressure gradient (hydrostatic.h); 0: none.
+  T contents_density_kg_per_m3 = T(0);
   // The distinct elements of the contour and, for each, the face corners it
   // owns (CSR, fixed order), for a thread-count independent gradient gather.
   std::vector<Index> vertices;
@@ -189,6 +192,8 @@ struct Model {
     double margin_m = 0.0;
   };
   std::vector<Contact> contacts;
+  // Plane obstacles (contact.h): a support such as the table under a supine body.
+  std::vector<PlaneObstacle> planes;
 
   // ---- constraints besides compartments
   std::vector<ImposedDisplacement> imposed_displacements;

@@ -57,6 +57,7 @@ Model<U> CastModel(const Model<double>& m) {
     q.triangles = c.triangles;
     q.target_volume_m3 = U(c.target_volume_m3);
     q.tolerance_m3 = c.tolerance_m3;
+    q.contents_density_kg_per_m3 = U(c.contents_density_kg_per_m3);
     q.vertices = c.vertices;
     q.corner_offset = c.corner_offset;
     q.corner = c.corner;
@@ -131,6 +132,7 @@ Model<U> CastModel(const Model<double>& m) {
     out.lungs.push_back(std::move(q));
   }
   for (const auto& c : m.contacts) out.contacts.push_back({c.name, c.elements, c.surface, c.margin_m});
+  out.planes = m.planes;
   for (const auto& mc : m.muscles) out.muscles.push_back(CastMuscleContraction<U>(mc));
   out.imposed_displacements = m.imposed_displacements;
   out.tracked = m.tracked;

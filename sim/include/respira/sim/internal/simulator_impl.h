@@ -88,6 +88,8 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
         for (int k = 0; k < 3; ++k) in[pair.surface(f, k)] = 1;
       for (int i = 0; i < n; ++i) users[i] += in[i];
     }
+    for (const PlaneObstacle& plane : model_->planes)
+      for (Index e : plane.elements) ++users[e];
     std::vector<uint8_t> jointed_body(model_->rigid_bodies.size(), 0);
     for (const Joint& j : model_->joints) {
       if (j.body_a >= 0) jointed_body[j.body_a] = 1;
@@ -214,6 +216,8 @@ void Simulator<T>::MakeNodeLists() {
     for (Eigen::Index f = 0; f < pair.surface.rows(); ++f)
       for (int k = 0; k < 3; ++k) read.at(pair.surface(f, k)) = 1;
   }
+  for (const PlaneObstacle& plane : model_->planes)
+    for (Index e : plane.elements) read.at(e) = 1;
   for (const auto& layer : model_->layers)
     for (Index e : layer.binding.followed_vertices) read.at(e) = 1;
   // A lung's volume is read at every step (so a lung layer is placed every

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "respira/sim/hydrostatic.h"
 #include "respira/sim/internal/jet_pack.h"
 #include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/membrane.h"
@@ -231,6 +232,8 @@ void ComputeForces(const Model<T>& model, const Matrix3X<T>& x, const Matrix3X<T
       f.col(c) -= p * gc;
     }
   }
+  // The weight of compartments' contents on their walls (hydrostatic.h).
+  for (const Compartment<T>& c : model.compartments) AddHydrostaticForces(c, model.gravity_m_per_s2, x, &f);
   // Linear Actuator Forces F = -k (P - P_target).
   for (const LinearActuator<T>& a : model.actuators) {
     Vec3<T> target = a.target_point_m;

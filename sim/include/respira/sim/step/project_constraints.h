@@ -250,7 +250,7 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
   for (size_t c = 0; c < nc; ++c) ws->pressure_Pa[c] = T(0);
   ws->last_sweeps = 0;
   const bool joints = !model->joints.empty();
-  const bool contacts = !model->contacts.empty();
+  const bool contacts = !model->contacts.empty() || !model->planes.empty();
   if (nc == 0 && !joints && !contacts) {
     PlaceLayers(model, par, ws);
     return true;
@@ -294,6 +294,7 @@ bool ProjectConstraints(Model<T>* model, double t_end_s, double dt, const Parall
                                            &ws->contact_search[c], par)
                            .projected;
     }
+    for (const PlaneObstacle& plane : model->planes) contact_moves += ProjectAbovePlane(&model->x, ws->pinned, plane);
     if (coupled == 1 && nc == 1 && !joints && !contacts) {
       ws->residual_m3[0] = 0.0;  // one projection is exact up to round-off
       PlaceLayers(model, par, ws);
