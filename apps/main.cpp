@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   respira::apps::AddReportCommand(app, run);
   respira::apps::AddFitCommand(app, run);
   respira::apps::AddDemoCommand(app, run);
+  respira::apps::AddRestShapeCommand(app, run);
   respira::apps::AddLogOptions(app);  // after every command: --quiet, --log-json on each
   try {
     app.parse(argc, argv);

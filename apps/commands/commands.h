@@ -22,5 +22,6 @@ void AddRegisterCommand(CLI::App& app, CommandRunner& run);   // register.cpp
 void AddReportCommand(CLI::App& app, CommandRunner& run);     // report.cpp
 void AddFitCommand(CLI::App& app, CommandRunner& run);        // fit.cpp
 void AddDemoCommand(CLI::App& app, CommandRunner& run);       // demo.cpp
+void AddRestShapeCommand(CLI::App& app, CommandRunner& run);  // rest_shape.cpp
 
 }  // namespace respira::apps

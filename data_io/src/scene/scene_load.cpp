@@ -460,7 +460,7 @@ class SceneParser {
     const size_t count = n.ArraySize();
     for (size_t i = 0; i < count; ++i) {
       const Node c = n.At(i);
-      c.Keys({"name", "regions", "tolerance_relative"});
+      c.Keys({"name", "regions", "tolerance_relative", "contents_density_kg_per_m3"});
       const std::string name = ParseName(c.Required("name"));
       if (compartment_ptr_.count(name)) c.Child("name").Fail("a compartment named \"" + name + "\" already exists");
       compartment_ptr_[name] = c.pointer();
@@ -480,6 +480,8 @@ class SceneParser {
       if (auto t = c.Optional("tolerance_relative")) tol = t->Positive();
       try {
         builder_.AddCompartment(name, names, tol);
+        if (auto d = c.Optional("contents_density_kg_per_m3"))
+          builder_.SetCompartmentContentsDensity(name, d->Positive());
       } catch (const sim::ModelError& e) {
         c.Fail(e.what());
       }
@@ -705,9 +707,26 @@ class SceneParser {
     const size_t count = n.ArraySize();
     for (size_t i = 0; i < count; ++i) {
       const Node c = n.At(i);
-      c.Keys({"name", "region_a", "region_b", "margin_m"});
+      c.Keys({"name", "region_a", "region_b", "plane", "margin_m"});
       const std::string name = ItemName(c, "contact", i, &contact_ptr_);
       const RegionEntry& a = regions_[RegionIndex(c.Required("region_a"))];
+      if (auto pn = c.Optional("plane")) {
+        // A plane obstacle (a table, a floor) instead of a closed region_b.
+        if (c.Has("region_b")) c.Child("region_b").Fail("a contact has either region_b or plane, not both");
+        pn->Keys({"point_m", "normal"});
+        const Eigen::Vector3d point = pn->Required("point_m").Vector3();
+        const Node nn = pn->Required("normal");
+        const Eigen::Vector3d normal = nn.Vector3();
+        if (!(normal.norm() > 0)) nn.Fail("the plane's normal is zero");
+        double margin = 0.0;
+        if (auto m = c.Optional("margin_m")) margin = m->NonNegative();
+        try {
+          builder_.AddPlaneObstacle(name, a.name, point, normal, margin);
+        } catch (const sim::ModelError& e) {
+          c.Fail(e.what());
+        }
+        continue;
+      }
       const Node bn = c.Required("region_b");
       const RegionEntry& b = regions_[RegionIndex(bn)];
       if (b.name == a.name) bn.Fail("a contact is between two different regions");
