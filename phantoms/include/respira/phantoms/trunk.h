@@ -37,7 +37,11 @@
 // sag by about 8 mm and the dome, held against shear only by its local shape
 // memory and the soft tendon links, slides posteriorly by centimetres; the
 // lung layer then folds and the run stops at about 3 s (measured
-// 2026-12-13). A gravity-loaded rest state is future work.
+// 2026-12-13). `respira rest-shape` (registration/rest_shape_scene.h) does
+// not yet give this trunk a rest shape (2026-12-21, 20 mm mesh, settling
+// damping 30/s): supine, the first settling run stops at 1.37 s on a
+// geometric fold of the lung layer over the diaphragm; upright, the second
+// iteration's first step moves a diaphragm node 23 mm.
 // Measured with the defaults (2026-12-13; 14.1k nodes: 2864 cavity, 3168
 // rigid, lungs 2647, skin 5423; 1 ms step, one 4 s breath): apex down
 // 20.0 mm (lowest at 1.5 s) and back to 0.17 mm; anterior abdominal wall out
