@@ -119,7 +119,7 @@ class SceneParser {
 
   void ParseSimulation(const Node& n, Scene* scene) {
     n.Keys({"time_step_s", "duration_s", "integrator", "threads", "monitor_every_n_steps",
-            "frame_every_n_steps", "max_constraint_sweeps", "stability_guard"});
+            "frame_every_n_steps", "max_constraint_sweeps", "stability_guard", "implicit_contraction"});
     sim::SimulationOptions& o = scene->options;
     o.time_step_s = n.Required("time_step_s").Positive();
     o.duration_s = n.Required("duration_s").NonNegative();
@@ -133,6 +133,7 @@ class SceneParser {
     if (auto m = n.Optional("monitor_every_n_steps")) o.monitor_every_n_steps = static_cast<int>(m->Integer(0, 1 << 30));
     scene->frame_every_n_steps = 100;
     if (auto f = n.Optional("frame_every_n_steps")) scene->frame_every_n_steps = static_cast<int>(f->Integer(0, 1 << 30));
+    if (auto c = n.Optional("implicit_contraction")) o.implicit_contraction = c->Bool();
     if (auto s = n.Optional("max_constraint_sweeps"))
       o.constraints.max_sweeps = static_cast<int>(s->Integer(1, 1 << 20));
     if (auto g = n.Optional("stability_guard")) {

@@ -51,6 +51,11 @@ struct SimulationOptions {
   int monitor_every_n_steps = 10;
   // Monitor the volume of closed rigid regions too (constant: off by default).
   bool monitor_rigid_volumes = false;
+  // Integrate the muscle contraction LAFs implicitly (target held over the
+  // step, backward Euler per node: step/implicit_contraction.h), so that
+  // their stiffness does not limit the time step; EstimateCriticalTimeStep
+  // then leaves them out. Off: explicit, as every other force.
+  bool implicit_contraction = false;
   struct Constraints {
     int max_sweeps = 100;  // Gauss-Seidel sweeps over coupled constraints
   } constraints;
@@ -170,7 +175,8 @@ class Simulator {
   double LungMobility(int lung) const;
   double LungTimeStepLimit(int lung, std::string* which = nullptr) const;
   // Estimates the explicit critical time step (s) of the current state, with
-  // the muscles at their peak activation (header comment). 0 if no stiffness.
+  // the muscles at their peak activation (header comment), or without them
+  // with implicit_contraction. 0 if no stiffness.
   double EstimateCriticalTimeStep(int iterations = 40) const;
 
  private:

@@ -61,6 +61,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
   }
   MakeNodeLists();
+  if (options_.implicit_contraction) PrepareImplicitContraction(*model_, &ws_);
   // A compartment none of whose elements can move keeps its volume by itself,
   // and its projection has nothing to move (it used to fail at step 0 with
   // "no real solution"): a modelling error, named here.
@@ -277,6 +278,7 @@ bool Simulator<T>::Step(bool sampled) {
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
+  if (!ws_.contraction_node.empty()) ImplicitContractionStiffness(*model_, model_->x, time_s_, &ws_);
   // 2. Explicit integration, without constraints: elements, then rigid
   //    bodies from the force and torque of their elements.
   IntegrateUnconstrained(model_, options_.integrator, dt, par, &ws_);
@@ -717,11 +719,14 @@ double Simulator<T>::EstimateCriticalTimeStep(int iterations) const {
   const Matrix3X<T> v0 = Matrix3X<T>::Zero(3, n);
   // Muscles count at their peak activation, not at time_s_ (a muscle at rest
   // at t = 0 would add no stiffness): ComputeForces adds k a(t_s), this the
-  // rest up to k max_t a(t).
+  // rest up to k max_t a(t). Integrated implicitly (implicit_contraction.h)
+  // they do not limit the step: this takes away what ComputeForces added.
+  const bool implicit = options_.implicit_contraction;
   auto add_peak_muscles = [&](const Matrix3X<T>& x, Matrix3X<T>* force) {
     for (const MuscleContraction<T>& mc : model_->muscles) {
-      const T extra = PeakContractionStiffness(mc) - ContractionStiffness(mc, time_s_);
-      if (ValueOf(extra) > 0.0) AddContractionForces(x, mc.fibres, extra, force);
+      const T now = ContractionStiffness(mc, time_s_);
+      const T extra = implicit ? T(-now) : T(PeakContractionStiffness(mc) - now);
+      if (ValueOf(extra) != 0.0) AddContractionForces(x, mc.fibres, extra, force);
     }
   };
   double lambda = 0.0;

@@ -12,7 +12,12 @@
 // Velocity-dependent forces (the viscous medium) are evaluated with the
 // prediction v_n ~ v_{n-1/2} + dt/2 a_{n-1}, whose O(dt^2) error keeps the
 // scheme second order.
+//
+// With SimulationOptions::implicit_contraction the ends of contraction
+// segments (ws->contraction_node) take the implicit kick of
+// implicit_contraction.h instead, with the same kick durations.
 #include "respira/sim/internal/parallel_for.h"
+#include "respira/sim/step/implicit_contraction.h"
 #include "respira/sim/step/workspace.h"
 
 namespace respira::sim {
@@ -37,11 +42,17 @@ void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double d
   Matrix3X<T>& x = model->x;
   Matrix3X<T>& v = model->v;
   const bool first = ws->first_step;
+  const bool implicit = !ws->contraction_node.empty();
   auto body = [&](int i) {
     ws->x_previous.col(i) = x.col(i);
     ws->v_previous.col(i) = v.col(i);
     const Vec3<T> a = ws->force.col(i) * ws->inverse_mass[i];
-    if (integrator == IntegratorType::kSymplecticEuler) {
+    if (implicit && ws->contraction_node[i]) {
+      const bool verlet = integrator == IntegratorType::kVelocityVerlet;
+      const Vec3<T> applied = ImplicitContractionKick(v.col(i), a, verlet && first ? half_h : h, h,
+                                                      ws->contraction_stiffness_N_per_m[i], ws->inverse_mass[i]);
+      if (verlet) ws->acceleration_previous.col(i) = applied;
+    } else if (integrator == IntegratorType::kSymplecticEuler) {
       v.col(i) += h * a;
     } else {
       if (!first) v.col(i) += half_h * a;  // completes v_n

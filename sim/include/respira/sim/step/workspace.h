@@ -119,6 +119,12 @@ struct StepWorkspace {
   std::vector<double> shortest_edge_m;
   // Region of each element (first one), for messages.
   std::vector<int> region_of_element;
+  // Implicit contraction LAFs (implicit_contraction.h; all empty when off):
+  // per element 1 if an integrated end of a contraction segment, and its
+  // summed LAF stiffness K_i at the current step (N/m); the flagged elements.
+  std::vector<uint8_t> contraction_node;
+  std::vector<T> contraction_stiffness_N_per_m;
+  std::vector<int32_t> contraction_nodes;
 };
 
 }  // namespace respira::sim
