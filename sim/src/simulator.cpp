@@ -18,6 +18,8 @@ bool SimulationOptions::IsValid(std::string* error) const {
   if (monitor_every_n_steps < 0) return fail("monitor_every_n_steps must be >= 0");
   if (constraints.max_sweeps < 1) return fail("constraints.max_sweeps must be >= 1");
   if (!(guard.max_fraction_of_edge > 0)) return fail("guard.max_fraction_of_edge must be positive");
+  if (!(implicit_contraction_lumping >= 0 && implicit_contraction_lumping <= 1))
+    return fail("implicit_contraction_lumping must be in [0, 1]");
   return true;
 }
 

@@ -2,13 +2,15 @@
 // node on a contraction LAF at ten times the explicit critical step follows
 // the implicit-Euler recurrence of the oscillator and converges to its
 // target, where the explicit scheme diverges; with damping it matches the
-// recurrence with the damper explicit; Jets carry the exact derivative; and
-// the critical-step estimate leaves the implicit LAFs out.
+// recurrence with the damper explicit; with full lumping it is the explicit
+// step with the inertia m + h^2 k (undamped, stable); Jets carry the exact
+// derivative; and the critical-step estimate leaves the implicit LAFs out.
 #include <gtest/gtest.h>
 
 #include <ceres/jet.h>
 
 #include <cmath>
+#include <string>
 
 #include "respira/sim/muscle.h"
 #include "respira/sim/simulator.h"
@@ -48,10 +50,11 @@ Model<T> OneNodeOnAnLaf(const T& k, double damping) {
   return model;
 }
 
-SimulationOptions Options(double dt, bool implicit) {
+SimulationOptions Options(double dt, bool implicit, double lumping = 0.0) {
   SimulationOptions o;
   o.time_step_s = dt;
   o.implicit_contraction = implicit;
+  o.implicit_contraction_lumping = lumping;
   o.guard.enabled = false;  // the explicit run must be free to diverge
   o.guard.estimate_critical_time_step = false;
   return o;
@@ -107,6 +110,34 @@ TEST(ImplicitContraction, WithDampingMatchesTheRecurrenceWithAnExplicitDamper) {
     ASSERT_NEAR(model.v(0, 1), v, 1e-12 * kLength / h) << "step " << n;
   }
   EXPECT_LT(std::abs(e), 1e-9 * kLength);  // at rest on the target
+}
+
+TEST(ImplicitContraction, FullLumpingIsTheExplicitStepWithTheInertiaMPlusH2K) {
+  // lumping 1: v' = v + h F / (m + h^2 k), e' = e + h v': no numerical
+  // damping, stable at 10x the critical step; with c = 0 the quantity
+  // (m + h^2 k) v^2 + k e (e - h v) is invariant (the discrete energy of
+  // symplectic Euler with mass m + h^2 k).
+  const double h = 10 * kCritical, m_eff = kMass + h * h * kK;
+  Model<double> model = OneNodeOnAnLaf(kK, 0.0);
+  Simulator<double> sim(&model, Options(h, true, 1.0));
+  double e = kLength - kLc, v = 0.0;
+  const double E = kLength - kLc, invariant = kK * E * E;
+  for (int n = 1; n <= 500; ++n) {
+    ASSERT_TRUE(sim.Step());
+    v += h * (-kK * e) / m_eff;
+    e += h * v;
+    ASSERT_NEAR(model.x(0, 1) - kLc, e, 1e-12 * kLength) << "step " << n;
+    const double en = model.x(0, 1) - kLc, vn = model.v(0, 1);
+    ASSERT_NEAR(m_eff * vn * vn + kK * en * (en - h * vn), invariant, 1e-9 * invariant) << "step " << n;
+  }
+}
+
+TEST(ImplicitContraction, BadLumpingIsRefused) {
+  SimulationOptions o;
+  o.implicit_contraction_lumping = 1.5;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("implicit_contraction_lumping"), std::string::npos) << error;
 }
 
 TEST(ImplicitContraction, JetDerivativeWithRespectToKIsExact) {

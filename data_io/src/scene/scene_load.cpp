@@ -119,7 +119,8 @@ class SceneParser {
 
   void ParseSimulation(const Node& n, Scene* scene) {
     n.Keys({"time_step_s", "duration_s", "integrator", "threads", "monitor_every_n_steps",
-            "frame_every_n_steps", "max_constraint_sweeps", "stability_guard", "implicit_contraction"});
+            "frame_every_n_steps", "max_constraint_sweeps", "stability_guard", "implicit_contraction",
+            "implicit_contraction_lumping"});
     sim::SimulationOptions& o = scene->options;
     o.time_step_s = n.Required("time_step_s").Positive();
     o.duration_s = n.Required("duration_s").NonNegative();
@@ -134,6 +135,11 @@ class SceneParser {
     scene->frame_every_n_steps = 100;
     if (auto f = n.Optional("frame_every_n_steps")) scene->frame_every_n_steps = static_cast<int>(f->Integer(0, 1 << 30));
     if (auto c = n.Optional("implicit_contraction")) o.implicit_contraction = c->Bool();
+    if (auto g = n.Optional("implicit_contraction_lumping")) {
+      o.implicit_contraction_lumping = g->NonNegative();
+      if (o.implicit_contraction_lumping > 1)
+        g->Fail("expected a number in [0, 1], got " + Node::Format(o.implicit_contraction_lumping));
+    }
     if (auto s = n.Optional("max_constraint_sweeps"))
       o.constraints.max_sweeps = static_cast<int>(s->Integer(1, 1 << 20));
     if (auto g = n.Optional("stability_guard")) {

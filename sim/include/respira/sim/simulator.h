@@ -51,11 +51,14 @@ struct SimulationOptions {
   int monitor_every_n_steps = 10;
   // Monitor the volume of closed rigid regions too (constant: off by default).
   bool monitor_rigid_volumes = false;
-  // Integrate the muscle contraction LAFs implicitly (target held over the
-  // step, backward Euler per node: step/implicit_contraction.h), so that
-  // their stiffness does not limit the time step; EstimateCriticalTimeStep
-  // then leaves them out. Off: explicit, as every other force.
+  // Integrate the muscle contraction LAFs implicitly, per node
+  // (step/implicit_contraction.h), so that their stiffness does not limit the
+  // time step; EstimateCriticalTimeStep then leaves them out. Off: explicit,
+  // as every other force. Lumping in [0, 1]: 0 holds each LAF's target over
+  // the step (backward Euler: damps the LAF mode), 1 moves it with the
+  // node's velocity (no numerical damping; the node's inertia m + h^2 K).
   bool implicit_contraction = false;
+  double implicit_contraction_lumping = 0.0;
   struct Constraints {
     int max_sweeps = 100;  // Gauss-Seidel sweeps over coupled constraints
   } constraints;

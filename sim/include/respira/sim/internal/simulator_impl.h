@@ -61,7 +61,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
   }
   MakeNodeLists();
-  if (options_.implicit_contraction) PrepareImplicitContraction(*model_, &ws_);
+  if (options_.implicit_contraction) PrepareImplicitContraction(*model_, options_.implicit_contraction_lumping, &ws_);
   // A compartment none of whose elements can move keeps its volume by itself,
   // and its projection has nothing to move (it used to fail at step 0 with
   // "no real solution"): a modelling error, named here.
@@ -278,7 +278,7 @@ bool Simulator<T>::Step(bool sampled) {
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
   ComputeForces(*model_, model_->x, v_est, time_s_, par, /*include_damping=*/true, &ws_);
-  if (!ws_.contraction_node.empty()) ImplicitContractionStiffness(*model_, model_->x, time_s_, &ws_);
+  if (!ws_.contraction_node.empty()) ImplicitContractionStiffness(*model_, model_->x, time_s_, dt, &ws_);
   // 2. Explicit integration, without constraints: elements, then rigid
   //    bodies from the force and torque of their elements.
   IntegrateUnconstrained(model_, options_.integrator, dt, par, &ws_);

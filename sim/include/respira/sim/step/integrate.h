@@ -50,7 +50,8 @@ void IntegrateUnconstrained(Model<T>* model, IntegratorType integrator, double d
     if (implicit && ws->contraction_node[i]) {
       const bool verlet = integrator == IntegratorType::kVelocityVerlet;
       const Vec3<T> applied = ImplicitContractionKick(v.col(i), a, verlet && first ? half_h : h, h,
-                                                      ws->contraction_stiffness_N_per_m[i], ws->inverse_mass[i]);
+                                                      ws->contraction_stiffness_N_per_m[i], ws->inverse_mass[i],
+                                                      ws->contraction_lumping);
       if (verlet) ws->acceleration_previous.col(i) = applied;
     } else if (integrator == IntegratorType::kSymplecticEuler) {
       v.col(i) += h * a;

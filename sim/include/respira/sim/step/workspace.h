@@ -125,6 +125,7 @@ struct StepWorkspace {
   std::vector<uint8_t> contraction_node;
   std::vector<T> contraction_stiffness_N_per_m;
   std::vector<int32_t> contraction_nodes;
+  double contraction_lumping = 0.0;
 };
 
 }  // namespace respira::sim
