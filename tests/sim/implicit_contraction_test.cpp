@@ -132,6 +132,24 @@ TEST(ImplicitContraction, FullLumpingIsTheExplicitStepWithTheInertiaMPlusH2K) {
   }
 }
 
+TEST(ImplicitContraction, VelocityVerletTakesTheSameKickWithAHalfFirstKick) {
+  // The model's v is the half-step velocity: a first kick of h/2, then h,
+  // each v' = v + tau F w - h^2 K w v with w = 1 / (m + h^2 k).
+  const double h = 10 * kCritical, w = 1 / (kMass + h * h * kK);
+  Model<double> model = OneNodeOnAnLaf(kK, 0.0);
+  SimulationOptions o = Options(h, true);
+  o.integrator = IntegratorType::kVelocityVerlet;
+  Simulator<double> sim(&model, o);
+  double e = kLength - kLc, v = 0.0;
+  for (int n = 1; n <= 8; ++n) {
+    ASSERT_TRUE(sim.Step());
+    v += (n == 1 ? 0.5 * h : h) * (-kK * e) * w - h * h * kK * w * v;
+    e += h * v;
+    ASSERT_NEAR(model.x(0, 1) - kLc, e, 1e-12 * kLength) << "step " << n;
+  }
+  EXPECT_LT(std::abs(e), 1e-9 * kLength);  // converged, as backward Euler
+}
+
 TEST(ImplicitContraction, BadLumpingIsRefused) {
   SimulationOptions o;
   o.implicit_contraction_lumping = 1.5;

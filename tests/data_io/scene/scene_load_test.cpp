@@ -232,6 +232,20 @@ TEST_F(SceneTest, StiffeningStrainReachesTheShapeMemoryOfElasticRegionsOnly) {
                       "regions, not rigid");
 }
 
+TEST_F(SceneTest, ImplicitContractionKeysReachTheOptions) {
+  const Scene plain = Parse(scene_);
+  EXPECT_FALSE(plain.options.implicit_contraction) << "absent: explicit";
+  EXPECT_EQ(plain.options.implicit_contraction_lumping, 0.0);
+  Json j = scene_;
+  j["simulation"]["implicit_contraction"] = true;
+  j["simulation"]["implicit_contraction_lumping"] = 0.25;
+  const Scene s = Parse(j);
+  EXPECT_TRUE(s.options.implicit_contraction);
+  EXPECT_EQ(s.options.implicit_contraction_lumping, 0.25);
+  j["simulation"]["implicit_contraction_lumping"] = 1.5;
+  EXPECT_EQ(Error(j), "scene.json: /simulation/implicit_contraction_lumping: expected a number in [0, 1], got 1.5");
+}
+
 TEST_F(SceneTest, UnknownKeysAreRejectedAnywhere) {
   Json top = scene_;
   top["gravity"] = 1;
