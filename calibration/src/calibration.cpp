@@ -83,6 +83,12 @@ struct Calibration::Impl {
     Eigen::VectorXd r;
     Eigen::MatrixXd J;  // d r / d u
   } cache;
+  // The last evaluation with a Jacobian, kept when `cache` moves on: the
+  // trust region's last candidate is often rejected (or ends the solve on
+  // the function tolerance), and the Jacobian at the solution (covariance)
+  // is then this one, not a new Jet or finite-difference run.
+  Eval jacobian_cache;
+  void ClearCache() { cache = jacobian_cache = Eval{}; }
   Derivatives derivatives = Derivatives::kExact;
 
   int n() const { return static_cast<int>(config.parameters.size()); }
@@ -146,6 +152,13 @@ struct Calibration::Impl {
   const Eval& Evaluate(const double* u, bool jacobian) {
     std::vector<double> uu(u, u + n());
     if (cache.u == uu && (cache.has_jacobian || !jacobian) && !cache.u.empty()) return cache;
+    if (jacobian_cache.u == uu && !jacobian_cache.u.empty()) return jacobian_cache;
+    const Eval& out = EvaluateNew(uu, jacobian);
+    if (jacobian && out.ok) jacobian_cache = out;
+    return out;
+  }
+  const Eval& EvaluateNew(const std::vector<double>& uu, bool jacobian) {
+    const double* u = uu.data();
     cache = Eval{};
     cache.u = uu;
     cache.has_jacobian = jacobian;
@@ -594,7 +607,7 @@ bool Calibration::Residuals(const std::vector<double>& p, Derivatives derivative
   for (int j = 0; j < I.n(); ++j) u[j] = ToInternal(I.config.parameters[j], p[j]);
   const Derivatives saved = I.derivatives;
   I.derivatives = derivatives;
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   const Impl::Eval& e = I.Evaluate(u.data(), jacobian != nullptr);
   I.derivatives = saved;
   if (!e.ok) return false;
@@ -603,7 +616,7 @@ bool Calibration::Residuals(const std::vector<double>& p, Derivatives derivative
     *jacobian = e.J;
     for (int j = 0; j < I.n(); ++j) jacobian->col(j) /= InternalSlope(I.config.parameters[j], u[j]);
   }
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   return true;
 }
 
@@ -744,7 +757,7 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   I.double_runs = I.jet_runs = 0;
   I.double_wall = I.jet_wall = 0.0;
   I.derivatives = I.config.solver.derivatives;
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   CalibrationSummary out;
   out.derivatives = I.derivatives;
   out.time_step_s = I.plan.options.time_step_s;
@@ -755,11 +768,14 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   std::vector<double> u(n);
   for (int j = 0; j < n; ++j) u[j] = ToInternal(I.config.parameters[j], I.config.parameters[j].start);
 
-  // Per-item costs before.
-  Eigen::VectorXd r0;
+  // Per-item costs before, from the evaluation with derivatives that Ceres
+  // asks for first (cached): a separate double run would be one more
+  // simulation.
+  const Impl::Eval& start = I.Evaluate(u.data(), true);
+  if (!start.ok)
+    throw IoError(I.config.source, "/parameters", "the simulation at the start values is unstable: " + start.why);
+  const Eigen::VectorXd r0 = start.r;
   std::string why;
-  if (!I.RunDouble(I.Starts(), &r0, nullptr, nullptr, &why))
-    throw IoError(I.config.source, "/parameters", "the simulation at the start values is unstable: " + why);
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
