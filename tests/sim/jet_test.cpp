@@ -86,6 +86,55 @@ TEST(JetSimulation, IncompressibleDerivativeMatchesCentralDifferences) {
   }
 }
 
+TEST(JetSimulation, EightTangentsOfDampingMassAndGravityMatchCentralDifferences) {
+  // Jet<double, 8> (the per-node passes' Jet helpers, jet_pack.h) through
+  // the field forces (m g - c v), the integration (F / m, both integrators)
+  // and the compartment's projection (grad V / m): tangents 0..3 seeded on
+  // k, the damping and the mass of every element, and gravity's z; 4..7
+  // stay zero.
+  using J8 = ceres::Jet<double, 8>;
+  const double k = 80.0, c = 0.002, g = -9.81;
+  auto scene = [&](double kk, double cc, double mass_scale, double gz) {
+    testing::SphereSpec spec;
+    spec.k_N_per_m = kk;
+    spec.incompressible = true;
+    spec.damping_N_s_per_m = cc;
+    Model<double> m = testing::ElasticSphere(spec);
+    for (double& mi : m.mass_kg) mi *= mass_scale;
+    m.gravity_m_per_s2 = Eigen::Vector3d(0, 0, gz);
+    m.local_forces = Scene(kk).local_forces;
+    return m;
+  };
+  for (IntegratorType integ : {IntegratorType::kSymplecticEuler, IntegratorType::kVelocityVerlet}) {
+    Model<J8> mj = CastModel<J8>(scene(k, c, 1.0, g));
+    mj.regions[0].memory.k_elasticity_N_per_m.v[0] = 1.0;
+    for (J8& ci : mj.damping_N_s_per_m) ci.v[1] = 1.0;
+    for (J8& mi : mj.mass_kg) mi.v[2] = mi.a;  // d/d(mass scale) at 1
+    mj.gravity_m_per_s2(2).v[3] = 1.0;
+    const Vec3<J8> pj = NodeAfter200Steps(mj, integ);
+    const double hk = 1e-5 * k, hc = 1e-5 * c, hs = 1e-5, hg = 1e-5 * std::abs(g);
+    const Vec3<double> d[4] = {
+        (NodeAfter200Steps(scene(k + hk, c, 1, g), integ) - NodeAfter200Steps(scene(k - hk, c, 1, g), integ)) /
+            (2 * hk),
+        (NodeAfter200Steps(scene(k, c + hc, 1, g), integ) - NodeAfter200Steps(scene(k, c - hc, 1, g), integ)) /
+            (2 * hc),
+        (NodeAfter200Steps(scene(k, c, 1 + hs, g), integ) - NodeAfter200Steps(scene(k, c, 1 - hs, g), integ)) /
+            (2 * hs),
+        (NodeAfter200Steps(scene(k, c, 1, g + hg), integ) - NodeAfter200Steps(scene(k, c, 1, g - hg), integ)) /
+            (2 * hg)};
+    for (int s = 0; s < 4; ++s) {
+      // Relative to the largest component: the node moves mostly along one axis.
+      const double scale = d[s].cwiseAbs().maxCoeff();
+      ASSERT_GT(scale, 1e-12) << "the node must depend on parameter " << s;
+      for (int a = 0; a < 3; ++a)
+        EXPECT_NEAR(pj(a).v[s] / scale, d[s](a) / scale, 1e-5)
+            << IntegratorTypeToString(integ) << " tangent " << s << " axis " << a;
+    }
+    for (int s = 4; s < 8; ++s)
+      for (int a = 0; a < 3; ++a) EXPECT_EQ(pj(a).v[s], 0.0);
+  }
+}
+
 // Shape-memory forces of a cast sphere region on positions x (Jets), through
 // the vectorised kernel (JetPack lanes) unless rest_tangent puts a tangent
 // into the rest coordinates, which sends every node down the scalar path.
