@@ -3,6 +3,8 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -83,12 +85,16 @@ struct Calibration::Impl {
     Eigen::VectorXd r;
     Eigen::MatrixXd J;  // d r / d u
   } cache;
-  // The last evaluation with a Jacobian, kept when `cache` moves on: the
-  // trust region's last candidate is often rejected (or ends the solve on
-  // the function tolerance), and the Jacobian at the solution (covariance)
-  // is then this one, not a new Jet or finite-difference run.
-  Eval jacobian_cache;
-  void ClearCache() { cache = jacobian_cache = Eval{}; }
+  // The last evaluations with a Jacobian, kept when `cache` moves on: the
+  // trust region's last candidate (evaluated with its gradient by Ceres's
+  // projected line search) is often rejected, or ends the solve on a
+  // tolerance, and the Jacobian at the solution (covariance) is then one of
+  // these, not a new Jet or finite-difference run.
+  std::array<Eval, 3> jacobian_cache;
+  void ClearCache() {
+    cache = Eval{};
+    jacobian_cache.fill(Eval{});
+  }
   Derivatives derivatives = Derivatives::kExact;
 
   int n() const { return static_cast<int>(config.parameters.size()); }
@@ -152,9 +158,13 @@ struct Calibration::Impl {
   const Eval& Evaluate(const double* u, bool jacobian) {
     std::vector<double> uu(u, u + n());
     if (cache.u == uu && (cache.has_jacobian || !jacobian) && !cache.u.empty()) return cache;
-    if (jacobian_cache.u == uu && !jacobian_cache.u.empty()) return jacobian_cache;
+    for (const Eval& e : jacobian_cache)
+      if (e.u == uu && !e.u.empty()) return e;
     const Eval& out = EvaluateNew(uu, jacobian);
-    if (jacobian && out.ok) jacobian_cache = out;
+    if (jacobian && out.ok) {  // newest first
+      std::rotate(jacobian_cache.rbegin(), jacobian_cache.rbegin() + 1, jacobian_cache.rend());
+      jacobian_cache[0] = out;
+    }
     return out;
   }
   const Eval& EvaluateNew(const std::vector<double>& uu, bool jacobian) {
