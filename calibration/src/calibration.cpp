@@ -3,6 +3,8 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -83,6 +85,16 @@ struct Calibration::Impl {
     Eigen::VectorXd r;
     Eigen::MatrixXd J;  // d r / d u
   } cache;
+  // The last evaluations with a Jacobian, kept when `cache` moves on: the
+  // trust region's last candidate (evaluated with its gradient by Ceres's
+  // projected line search) is often rejected, or ends the solve on a
+  // tolerance, and the Jacobian at the solution (covariance) is then one of
+  // these, not a new Jet or finite-difference run.
+  std::array<Eval, 3> jacobian_cache;
+  void ClearCache() {
+    cache = Eval{};
+    jacobian_cache.fill(Eval{});
+  }
   Derivatives derivatives = Derivatives::kExact;
 
   int n() const { return static_cast<int>(config.parameters.size()); }
@@ -146,6 +158,17 @@ struct Calibration::Impl {
   const Eval& Evaluate(const double* u, bool jacobian) {
     std::vector<double> uu(u, u + n());
     if (cache.u == uu && (cache.has_jacobian || !jacobian) && !cache.u.empty()) return cache;
+    for (const Eval& e : jacobian_cache)
+      if (e.u == uu && !e.u.empty()) return e;
+    const Eval& out = EvaluateNew(uu, jacobian);
+    if (jacobian && out.ok) {  // newest first
+      std::rotate(jacobian_cache.rbegin(), jacobian_cache.rbegin() + 1, jacobian_cache.rend());
+      jacobian_cache[0] = out;
+    }
+    return out;
+  }
+  const Eval& EvaluateNew(const std::vector<double>& uu, bool jacobian) {
+    const double* u = uu.data();
     cache = Eval{};
     cache.u = uu;
     cache.has_jacobian = jacobian;
@@ -594,7 +617,7 @@ bool Calibration::Residuals(const std::vector<double>& p, Derivatives derivative
   for (int j = 0; j < I.n(); ++j) u[j] = ToInternal(I.config.parameters[j], p[j]);
   const Derivatives saved = I.derivatives;
   I.derivatives = derivatives;
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   const Impl::Eval& e = I.Evaluate(u.data(), jacobian != nullptr);
   I.derivatives = saved;
   if (!e.ok) return false;
@@ -603,7 +626,7 @@ bool Calibration::Residuals(const std::vector<double>& p, Derivatives derivative
     *jacobian = e.J;
     for (int j = 0; j < I.n(); ++j) jacobian->col(j) /= InternalSlope(I.config.parameters[j], u[j]);
   }
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   return true;
 }
 
@@ -744,7 +767,7 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   I.double_runs = I.jet_runs = 0;
   I.double_wall = I.jet_wall = 0.0;
   I.derivatives = I.config.solver.derivatives;
-  I.cache = Impl::Eval{};
+  I.ClearCache();
   CalibrationSummary out;
   out.derivatives = I.derivatives;
   out.time_step_s = I.plan.options.time_step_s;
@@ -755,11 +778,14 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   std::vector<double> u(n);
   for (int j = 0; j < n; ++j) u[j] = ToInternal(I.config.parameters[j], I.config.parameters[j].start);
 
-  // Per-item costs before.
-  Eigen::VectorXd r0;
+  // Per-item costs before, from the evaluation with derivatives that Ceres
+  // asks for first (cached): a separate double run would be one more
+  // simulation.
+  const Impl::Eval& start = I.Evaluate(u.data(), true);
+  if (!start.ok)
+    throw IoError(I.config.source, "/parameters", "the simulation at the start values is unstable: " + start.why);
+  const Eigen::VectorXd r0 = start.r;
   std::string why;
-  if (!I.RunDouble(I.Starts(), &r0, nullptr, nullptr, &why))
-    throw IoError(I.config.source, "/parameters", "the simulation at the start values is unstable: " + why);
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
