@@ -4,13 +4,16 @@
 //
 // Exit codes (plain numbers until the shared exit-code header lands):
 // 0 converged and every parameter identifiable; 2 bad input; 4 not converged,
-// or a parameter not identifiable, or the fitted run unstable.
+// or a parameter not identifiable, or the fitted run unstable; 130 / 143
+// interrupted by SIGINT / SIGTERM (within a few simulation steps; nothing is
+// written, an earlier DIR stays as it was).
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include "commands/commands.h"
+#include "interrupt.h"
 #include "log.h"
 #include "respira/calibration/calibration.h"
 #include "respira/data_io/atomic_file.h"
@@ -44,11 +47,24 @@ int RunCalibrate(const CalibrateArgs& a) {
       fit.time_step_s(), config.time_step_s, fit.critical_time_step_s(),
       calibration::DerivativesToString(config.solver.derivatives));
   std::fflush(stdout);
-  const calibration::CalibrationSummary s = fit.Solve([](const calibration::IterationReport& it) {
-    Info("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost,
-         it.step_norm, it.trust_region_radius, it.successful ? "" : "(rejected)");
-    std::fflush(stdout);
-  });
+  // The guard covers the solve only: a signal during the writing below ends
+  // the process at once (every output is written atomically).
+  calibration::CalibrationSummary s;
+  {
+    InterruptGuard interrupt;
+    s = fit.Solve(
+        [](const calibration::IterationReport& it) {
+          Info("  iteration %3d  cost %-12.6g step %-10.3g radius %-10.3g %s\n", it.iteration, it.cost,
+               it.step_norm, it.trust_region_radius, it.successful ? "" : "(rejected)");
+          std::fflush(stdout);
+        },
+        [&interrupt] { return interrupt.Requested(); });
+    if (s.interrupted) {
+      std::fprintf(stderr, "respira: calibration interrupted by %s; nothing written to %s\n",
+                   interrupt.SignalName(), a.out.c_str());
+      return interrupt.ExitCode();
+    }
+  }
   std::filesystem::create_directories(a.out);
   data_io::WriteFileAtomically(a.out + "/calibration.json", calibration::CalibrationJson(config, s));
   data_io::WriteFileAtomically(a.out + "/fitted_scene.json", fit.FittedSceneJson(s.Values(), a.out));

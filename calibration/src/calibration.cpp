@@ -684,14 +684,15 @@ class ItemCost : public ceres::CostFunction {
 
 class Progress : public ceres::IterationCallback {
  public:
-  explicit Progress(const std::function<void(const IterationReport&)>& f) : f_(f) {}
+  Progress(const std::function<void(const IterationReport&)>& f, const RunPlan& plan) : f_(f), plan_(plan) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     if (f_) f_({s.iteration, s.cost, s.step_norm, s.trust_region_radius, s.step_is_successful});
-    return ceres::SOLVER_CONTINUE;
+    return plan_.StopRequested() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
   }
 
  private:
   std::function<void(const IterationReport&)> f_;
+  const RunPlan& plan_;
 };
 
 }  // namespace
@@ -760,9 +761,17 @@ std::string CalibrationSummary::FullReport() const {
   return s.str();
 }
 
-CalibrationSummary Calibration::Solve(const std::function<void(const IterationReport&)>& progress) {
+CalibrationSummary Calibration::Solve(const std::function<void(const IterationReport&)>& progress,
+                                      const std::function<bool()>& stop_requested) {
   Impl& I = *impl_;
   const auto t_start = std::chrono::steady_clock::now();
+  // Runs poll it (forward_model.h); cleared on every way out, so that later
+  // Residuals / WriteRun calls are not cut short by this solve's stop.
+  I.plan.stop_requested = stop_requested;
+  struct ClearStop {
+    RunPlan& plan;
+    ~ClearStop() { plan.stop_requested = nullptr; }
+  } clear_stop{I.plan};
   const int n = I.n();
   I.double_runs = I.jet_runs = 0;
   I.double_wall = I.jet_wall = 0.0;
@@ -782,6 +791,17 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   // asks for first (cached): a separate double run would be one more
   // simulation.
   const Impl::Eval& start = I.Evaluate(u.data(), true);
+  auto interrupted = [&] {
+    out.interrupted = true;
+    out.termination_type = "INTERRUPTED";
+    out.message = "interrupted before the fit converged; nothing was estimated";
+    out.double_simulations = I.double_runs;
+    out.jet_simulations = I.jet_runs;
+    out.wall_time_s = Seconds(t_start);
+    I.ClearCache();  // a run cut short is not an evaluation
+    return out;
+  };
+  if (I.plan.StopRequested()) return interrupted();
   if (!start.ok)
     throw IoError(I.config.source, "/parameters", "the simulation at the start values is unstable: " + start.why);
   const Eigen::VectorXd r0 = start.r;
@@ -811,10 +831,11 @@ CalibrationSummary Calibration::Solve(const std::function<void(const IterationRe
   so.parameter_tolerance = I.config.solver.parameter_tolerance;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
-  Progress callback(progress);
+  Progress callback(progress, I.plan);
   so.callbacks.push_back(&callback);
   ceres::Solver::Summary cs;
   ceres::Solve(so, &problem, &cs);
+  if (I.plan.StopRequested()) return interrupted();
   out.termination_type = ceres::TerminationTypeToString(cs.termination_type);
   out.message = cs.message;
   out.converged = cs.termination_type == ceres::CONVERGENCE;

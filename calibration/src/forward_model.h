@@ -6,6 +6,7 @@
 // ceres::Jet). Private to calibration.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -87,8 +88,14 @@ struct RunPlan {
   std::vector<Quantity> quantities;
   std::vector<uint8_t> record;  // per step 0..total: record the quantities there
   std::vector<ResidualPlan> items;
+  // Polled every kStopPollSteps steps of every run (a signal must not wait
+  // for a whole fit): true ends the run as failed, *why = kInterrupted.
+  std::function<bool()> stop_requested;
   int64_t total_steps() const { return static_cast<int64_t>(record.size()) - 1; }
+  bool StopRequested() const { return stop_requested && stop_requested(); }
 };
+inline constexpr int64_t kStopPollSteps = 64;
+inline constexpr const char* kInterrupted = "interrupted";
 
 template <typename T>
 struct Recording {
@@ -158,6 +165,10 @@ bool RunForward(const sim::Model<T>& initial, const ParameterMap& map, const Run
   };
   if (plan.record[0]) record();
   while (s.steps() < total) {
+    if (s.steps() % kStopPollSteps == 0 && plan.StopRequested()) {
+      *why = kInterrupted;
+      return false;
+    }
     if (!s.Step()) {
       *why = s.stop_reason().what + " at t = " + std::to_string(s.stop_reason().time_s) + " s";
       return false;

@@ -394,7 +394,12 @@ StageResult Run::Calibrate(const fs::path& staging) {
                   it.successful ? "" : " (rejected)");
     Emit("progress", "calibrate", line,
          std::min(1.0, static_cast<double>(it.iteration + 1) / max_iterations));
-  });
+  }, [this] { return StopRequested(); });
+  if (r.interrupted) {  // nothing kept: a rerun starts this stage over
+    s.status = "incomplete";
+    s.message = "interrupted";
+    return s;
+  }
   data_io::WriteFileAtomically((staging / "calibration.json").string(),
                                calibration::CalibrationJson(config, r));
   data_io::WriteFileAtomically((staging / "fitted_scene.json").string(), fit.FittedSceneJson(r.Values(), StageDir("calibrate").string()));

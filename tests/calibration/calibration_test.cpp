@@ -169,6 +169,37 @@ TEST(Calibration, SphereExactDerivativesMatchCentralDifferences) {
   ExpectExactMatchesCentral(&fit, {1200, 1.3, 0.12, -9.81}, 1e-4);
 }
 
+// A stop request ends the solve within one simulation's poll interval (not
+// at the end of the fit), says so, and leaves the calibration usable.
+TEST(Calibration, StopRequestEndsTheSolveWithinAFewStepsAndSaysInterrupted) {
+  const std::string dir = TestDir("sphere_stop");
+  const std::vector<double> t = Times(0.0, 0.1, 21);
+  const Json data = ZeroData(dir, {"sphere.pressure_Pa", "top.z_m"}, t, {1.0, 1e-4});
+  const std::vector<Param> params = {{"k", "/regions/name=sphere/k_elasticity_N_per_m", "", 1000, 200, 3000}};
+  for (const Derivatives d : {Derivatives::kExact, Derivatives::kForward}) {
+    CalibrationConfig config = Config(dir, ConfigJson(SphereScene(), 0.1, params, data));
+    config.solver.derivatives = d;
+    Calibration fit(config);
+    // Each run polls at steps 0, 64, ...: true from the 4th poll on, i.e.
+    // inside the second simulation.
+    int polls = 0, polls_after = 0;
+    const CalibrationSummary s = fit.Solve({}, [&] {
+      ++polls;
+      if (polls >= 4) ++polls_after;
+      return polls >= 4;
+    });
+    EXPECT_TRUE(s.interrupted) << DerivativesToString(d);
+    EXPECT_FALSE(s.converged);
+    EXPECT_EQ(s.termination_type, "INTERRUPTED");
+    EXPECT_LE(polls_after, 3) << "the solve went on after the stop";
+    EXPECT_LE(s.double_simulations + s.jet_simulations, 2) << DerivativesToString(d);
+    // The stop belongs to that solve: later runs are whole again.
+    Eigen::VectorXd r;
+    EXPECT_TRUE(fit.Residuals({1200}, Derivatives::kForward, &r, nullptr));
+    EXPECT_EQ(r.size(), fit.num_residuals());
+  }
+}
+
 TEST(Calibration, MembraneModuliAreParametersWithExactDerivatives) {
   // The sphere phantom with a membrane besides its shape memory: the three
   // moduli by pointer, exact (Jet) derivatives against central differences.

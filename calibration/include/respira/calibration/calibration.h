@@ -82,7 +82,7 @@ struct IterationReport {
 };
 
 struct CalibrationSummary {
-  std::string termination_type;  // Ceres': CONVERGENCE, NO_CONVERGENCE, FAILURE, USER_SUCCESS, USER_FAILURE
+  std::string termination_type;  // Ceres': CONVERGENCE, NO_CONVERGENCE, FAILURE, USER_SUCCESS, USER_FAILURE; INTERRUPTED
   std::string message;
   bool converged = false;  // termination_type == CONVERGENCE (see IsSolutionUsable)
   int iterations = 0;
@@ -94,6 +94,7 @@ struct CalibrationSummary {
   double configured_time_step_s = 0.0;
   double critical_time_step_s = 0.0;  // at the stiffest corner of the bounds
   Derivatives derivatives = Derivatives::kExact;
+  bool interrupted = false;  // stop_requested ended the solve: nothing below is an estimate
   double initial_cost = 0.0, final_cost = 0.0;
   double reduced_chi_square = 0.0;  // 2 cost / (residuals - parameters)
   int residuals = 0;
@@ -120,7 +121,11 @@ class Calibration {
   Calibration(const Calibration&) = delete;
   Calibration& operator=(const Calibration&) = delete;
 
-  CalibrationSummary Solve(const std::function<void(const IterationReport&)>& progress = {});
+  // stop_requested is polled between solver iterations and every 64 steps of
+  // every simulation; when it turns true, Solve returns at once with
+  // interrupted = true (termination_type "INTERRUPTED") and no estimates.
+  CalibrationSummary Solve(const std::function<void(const IterationReport&)>& progress = {},
+                           const std::function<bool()>& stop_requested = {});
 
   // ---- for tests and the command line
   int num_parameters() const;
