@@ -12,6 +12,7 @@
 
 #include <chrono>
 
+#include "bench_threads.h"
 #include "bench_trunk.h"
 #include "respira/sim/simulator.h"
 
@@ -48,8 +49,29 @@ void BM_TrunkStep(benchmark::State& state) {
   state.counters["cpu_time_ratio"] = steps * options.time_step_s / cpu_s;
 }
 
+// One thread against state.range(1) threads on the trunk, alternated in
+// blocks of 20 steps, each sampled every 10 steps as above (bench_threads.h).
+// Issue 13's target: speedup >= 1.6 with 2 threads at the default mesh.
+void BM_TrunkThreadsSideBySide(benchmark::State& state) {
+  const respira::data_io::Scene& scene = TrunkScene(static_cast<int>(state.range(0)));
+  respira::sim::Model<double> m1 = scene.model, m2 = scene.model;
+  respira::sim::SimulationOptions options = scene.options;
+  options.guard.estimate_critical_time_step = false;
+  options.threads = 1;
+  respira::sim::Simulator<double> one(&m1, options);
+  options.threads = static_cast<int>(state.range(1));
+  respira::sim::Simulator<double> many(&m2, options);
+  respira::bench::ThreadsSideBySide(state, 20, [&](int which, int64_t k) {
+    return (which ? many : one).Step(/*sampled=*/(k + 1) % 10 == 0);
+  });
+  state.counters["nodes"] = m1.num_elements();
+}
+
 }  // namespace
 
 // Fixed iteration count: 1000 steps from rest into the contraction.
 BENCHMARK(BM_TrunkStep)->Arg(10)->Arg(20)->Iterations(1000)->Unit(benchmark::kMillisecond)->UseRealTime();
+// 50 blocks: 1000 steps of each from rest into the contraction.
+BENCHMARK(BM_TrunkThreadsSideBySide)->Args({10, 2})->Args({20, 2})->Iterations(50)->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_MAIN();

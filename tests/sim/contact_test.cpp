@@ -393,9 +393,11 @@ TEST(ContactProjection, DeterministicAndCacheEqualsFreshSearch) {
   std::vector<Index> elements;
   for (Index k = 0; k < static_cast<Index>(pts.size()); ++k) elements.push_back(nv + k);
   Matrix3X<double> a = WithPoints(c, pts), b = a, d = a;
+  internal::ThreadPool pool(2);
   ParallelOptions two;
   two.threads = 2;
   two.min_items = 1;
+  two.pool = &pool;
   SurfaceSearch cache;
   // First with a surface moved elsewhere, so that the cache has to refit.
   Matrix3X<double> shifted = a;

@@ -269,9 +269,11 @@ TEST(LayerPlace, DeterministicAcrossThreads) {
   const LayerBinding b = BindLayer(s.x, s.layer, s.followed, -0.005);
   MoveFollowed(&s, [](const Eigen::Vector3d& p) { return Eigen::Vector3d(1.2 * p.x(), 0.9 * p.y(), p.z()); });
   Matrix3X<double> one = s.x, two = s.x;
+  internal::ThreadPool pool(2);
   ParallelOptions par;
   par.threads = 2;
   par.min_items = 1;
+  par.pool = &pool;
   PlaceLayer(s.x, b, s.layer, &one);
   LayerScratch<double> scratch;
   PlaceLayer(s.x, b, s.layer, &two, &scratch, par);

@@ -29,12 +29,14 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
 
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/parallel.h"
 #include "respira/sim/types.h"
 
@@ -289,20 +291,20 @@ ContactResult ProjectOutOfSurface(Matrix3X<T>* x, const std::vector<uint8_t>& pi
   double max_depth = 0.0;
   Matrix3X<T>& X = *x;
   // Listed elements are not surface vertices, so the surface does not move
-  // while elements are projected: iterations are independent.
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items) \
-    reduction(+ : tested, projected) reduction(max : max_depth)
-  for (int i = 0; i < n; ++i) {
+  // while elements are projected: iterations are independent. The counts
+  // are sums and the depth a maximum, whatever the order of the ranges.
+  std::mutex totals;
+  auto one = [&](int i, int* tested_here, int* projected_here, double* depth_here) {
     const Index e = elements[i];
-    if ((!pinned.empty() && pinned[e]) || s.IsSurfaceElement(e)) continue;
-    ++tested;
+    if ((!pinned.empty() && pinned[e]) || s.IsSurfaceElement(e)) return;
+    ++*tested_here;
     const Eigen::Vector3d p = contact_internal::ValueOfColumn(X, e);
-    if (!s.MayContain(p)) continue;
+    if (!s.MayContain(p)) return;
     ClosestFeature f;
     const double d = s.SignedDistance(p, &f);
-    if (!(d < 0)) continue;
-    ++projected;
-    max_depth = std::max(max_depth, -d);
+    if (!(d < 0)) return;
+    ++*projected_here;
+    *depth_here = std::max(*depth_here, -d);
     const auto pos = [&](int32_t l) -> Vec3<T> { return X.col(V[l]); };
     const auto& L = s.local_triangles();
     const Vec3<T> N = contact_internal::PseudoNormal<T>(s, f, pos);
@@ -327,7 +329,16 @@ ContactResult ProjectOutOfSurface(Matrix3X<T>* x, const std::vector<uint8_t>& pi
       q += T(margin_m - dq) * contact_internal::PseudoNormal<T>(s, g, pos);
     }
     X.col(e) = q;
-  }
+  };
+  internal::ParallelForRanges(n, par, [&](int begin, int end) {
+    int tested_here = 0, projected_here = 0;
+    double depth_here = 0.0;
+    for (int i = begin; i < end; ++i) one(i, &tested_here, &projected_here, &depth_here);
+    std::lock_guard<std::mutex> lock(totals);
+    tested += tested_here;
+    projected += projected_here;
+    max_depth = std::max(max_depth, depth_here);
+  });
   return {tested, projected, max_depth};
 }
 

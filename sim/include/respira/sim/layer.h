@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "respira/sim/contact.h"
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/parallel.h"
 #include "respira/sim/types.h"
 
@@ -122,19 +123,17 @@ void FollowedVertexNormals(const Matrix3X<T>& x, const LayerBinding& b, LayerScr
   const bool subset = !b.used_faces.empty();
   const int faces = subset ? static_cast<int>(b.used_faces.size()) : nf;
   const int vertices = subset ? static_cast<int>(b.used_vertices.size()) : nv;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (faces >= par.min_items)
-  for (int k = 0; k < faces; ++k) {
+  internal::ParallelFor(faces, par, [&](int k) {
     const int f = subset ? b.used_faces[k] : k;
     const Vec3<T> a = x.col(V[L(f, 0)]), bb = x.col(V[L(f, 1)]), c = x.col(V[L(f, 2)]);
     fn.col(f) = (bb - a).cross(c - a);
-  }
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (vertices >= par.min_items)
-  for (int k = 0; k < vertices; ++k) {
+  });
+  internal::ParallelFor(vertices, par, [&](int k) {
     const int v = subset ? b.used_vertices[k] : k;
     Vec3<T> n = Vec3<T>::Zero();
     for (int32_t s = b.vertex_face_offset[v]; s < b.vertex_face_offset[v + 1]; ++s) n += fn.col(b.vertex_face[s]);
     vn.col(v) = contact_internal::Normalized<T>(n);
-  }
+  });
 }
 
 template <typename T>
@@ -149,8 +148,7 @@ void PlaceLayer(const Matrix3X<T>& x_followed_source, const LayerBinding& bindin
   FollowedVertexNormals(x_followed_source, binding, &s, par);
   const int n = static_cast<int>(layer_nodes.size());
   const Matrix3X<T>& src = x_followed_source;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (n >= par.min_items)
-  for (int i = 0; i < n; ++i) {
+  internal::ParallelFor(n, par, [&](int i) {
     const std::array<Index, 3>& c = binding.corners[i];
     const std::array<int32_t, 3>& cl = binding.corner_local[i];
     const Eigen::Vector3d& w = binding.barycentric[i];
@@ -160,7 +158,7 @@ void PlaceLayer(const Matrix3X<T>& x_followed_source, const LayerBinding& bindin
     const Vec3<T> nrm = contact_internal::Normalized<T>(
         w(0) * s.vertex_normal.col(cl[0]) + w(1) * s.vertex_normal.col(cl[1]) + w(2) * s.vertex_normal.col(cl[2]));
     x->col(layer_nodes[i]) = foot + binding.offset_m[i] * nrm;
-  }
+  });
 }
 
 }  // namespace respira::sim

@@ -28,12 +28,16 @@
 // shortest incident edge in one step stops the run (TerminationType::kUnstable)
 // with the step, time, region and a suggested time step.
 //
-// Threads: the per-element loops run on `threads` OpenMP threads; all
-// reductions use fixed blocks, so results are bitwise identical for any count.
+// Threads: the per-element loops run on a pool of `threads` threads owned by
+// the simulator (internal/thread_pool.h: started once, passive waits); all
+// loops are cut in fixed partitions and all reductions use fixed blocks, so
+// results are bitwise identical for any count.
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "respira/sim/internal/thread_pool.h"
 #include "respira/sim/model.h"
 #include "respira/sim/step/workspace.h"
 
@@ -179,8 +183,10 @@ class Simulator {
   void SaveStart(bool sampled);         // the state RestoreStart restores
   void RestoreStart();                  // undo a failed step
   void PlaceStaleLayers();              // lazy layers not placed since the positions changed
+  ParallelOptions Parallel() const;     // the options' threads on pool_
   Model<T>* model_;
   SimulationOptions options_;
+  std::unique_ptr<internal::ThreadPool> pool_;  // threads > 1 only
   mutable StepWorkspace<T> ws_;
   Matrix3X<T> velocity_scratch_;
   Eigen::Quaterniond JointRelativeRotation(const Joint& j) const;  // R_a^T R_b now

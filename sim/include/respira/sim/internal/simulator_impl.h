@@ -61,6 +61,7 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
     if (!ws_.pinned[i]) ws_.inverse_mass[i] = T(1) / model_->mass_kg[i];
   }
   MakeNodeLists();
+  if (options_.threads > 1) pool_ = std::make_unique<internal::ThreadPool>(options_.threads);
   // A compartment none of whose elements can move keeps its volume by itself,
   // and its projection has nothing to move (it used to fail at step 0 with
   // "no real solution"): a modelling error, named here.
@@ -177,6 +178,11 @@ Simulator<T>::Simulator(Model<T>* model, const SimulationOptions& options)
 }
 
 template <typename T>
+ParallelOptions Simulator<T>::Parallel() const {
+  return ParallelOptions{options_.threads, options_.parallel_min_items, pool_.get()};
+}
+
+template <typename T>
 void Simulator<T>::MakeNodeLists() {
   const int n = model_->num_elements();
   std::vector<uint8_t> layer_node(n, 0), needs_force(n, 0), read(n, 0);
@@ -272,7 +278,7 @@ double Simulator<T>::JointAngle(int joint) const {
 template <typename T>
 bool Simulator<T>::Step(bool sampled) {
   const double dt = options_.time_step_s;
-  const ParallelOptions par{options_.threads, options_.parallel_min_items};
+  const ParallelOptions par = Parallel();
   SaveStart(sampled);
   // 1. Sum of the applied forces on every element.
   const Matrix3X<T>& v_est = VelocityForForces(*model_, options_.integrator, dt, &ws_, &velocity_scratch_);
@@ -367,7 +373,7 @@ void Simulator<T>::RestoreStart() {
 
 template <typename T>
 void Simulator<T>::PlaceStaleLayers() {
-  const ParallelOptions par{options_.threads, options_.parallel_min_items};
+  const ParallelOptions par = Parallel();
   for (size_t l = 0; l < model_->layers.size(); ++l) {
     if (!ws_.node_lists || ws_.layer_fresh[l]) continue;
     const auto& layer = model_->layers[l];
@@ -571,7 +577,7 @@ T Simulator<T>::RegionVolume(int region) const {
 template <typename T>
 T Simulator<T>::CompartmentVolume(int compartment) const {
   return sim::CompartmentVolume(model_->x, model_->compartments.at(compartment),
-                                ParallelOptions{options_.threads, options_.parallel_min_items},
+                                Parallel(),
                                 &ws_.block_sums);
 }
 
@@ -731,12 +737,12 @@ double Simulator<T>::EstimateCriticalTimeStep(int iterations) const {
     u /= norm;
     const Matrix3X<T> xp = model_->x + (eps * u).template cast<T>();
     const Matrix3X<T> xm = model_->x - (eps * u).template cast<T>();
-    ComputeForces(*model_, xp, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    ComputeForces(*model_, xp, v0, time_s_, Parallel(), false, &ws);
     add_peak_muscles(xp, &ws.force);
     Matrix3X<double> fp(3, n);
     for (int i = 0; i < n; ++i)
       for (int k = 0; k < 3; ++k) fp(k, i) = ValueOf(ws.force(k, i));
-    ComputeForces(*model_, xm, v0, time_s_, ParallelOptions{options_.threads, options_.parallel_min_items}, false, &ws);
+    ComputeForces(*model_, xm, v0, time_s_, Parallel(), false, &ws);
     add_peak_muscles(xm, &ws.force);
     Matrix3X<double> w(3, n);
     for (int i = 0; i < n; ++i)

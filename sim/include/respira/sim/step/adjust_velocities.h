@@ -3,9 +3,11 @@
 // the constraints (v += dx_constraint / dt), so that the next step starts from
 // a consistent state. Imposed elements get the velocity of their prescribed
 // motion, fixed elements none.
+#include <atomic>
 #include <cmath>
 #include <type_traits>
 
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/step/workspace.h"
 
 namespace respira::sim {
@@ -62,14 +64,13 @@ bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, St
         ValueOf(xi[0]) + ValueOf(xi[1]) + ValueOf(xi[2]) + ValueOf(vi[0]) + ValueOf(vi[1]) + ValueOf(vi[2]);
     return !(moved2 <= limit * limit) || !std::isfinite(s);
   };
-  int suspect = 0;
+  std::atomic<int> suspect{0};  // an OR: the same whatever the order
   auto over = [&](int count, const auto& element) {
-    if (par.threads > 1 && count >= par.min_items) {
-#pragma omp parallel for schedule(static) num_threads(par.threads) reduction(| : suspect)
-      for (int k = 0; k < count; ++k) suspect |= body(element(k));
-    } else {
-      for (int k = 0; k < count; ++k) suspect |= body(element(k));
-    }
+    internal::ParallelForRanges(count, par, [&](int begin, int end) {
+      int any = 0;
+      for (int k = begin; k < end; ++k) any |= body(element(k));
+      if (any) suspect.fetch_or(any, std::memory_order_relaxed);
+    });
   };
   if (!ws->node_lists || ws->full_step) {
     over(n, [](int i) { return i; });
@@ -84,7 +85,7 @@ bool AdjustVelocities(Model<T>* model, double dt, const ParallelOptions& par, St
       over(static_cast<int>(nodes.size()), [&nodes](int k) { return static_cast<int>(nodes[k]); });
     }
   }
-  return !(screen && suspect);
+  return !(screen && suspect.load(std::memory_order_relaxed));
 }
 
 }  // namespace respira::sim

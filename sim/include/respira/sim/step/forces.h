@@ -146,7 +146,7 @@ void AddShapeMemoryForces(const Region<T>& region, const Matrix3X<T>& x, const P
                                           internal::GetLane<T>(r.z, i));
     };
     if (grouped) {
-      internal::ParallelFor(groups, ParallelOptions{par.threads, nodes >= par.min_items ? 0 : groups + 1}, group);
+      internal::ParallelFor(groups, par, group, /*work=*/nodes);
       for (int k = groups * L; k < nodes; ++k) one(order ? order->node[k] : k);
     }
   }

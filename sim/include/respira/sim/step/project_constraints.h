@@ -19,6 +19,7 @@
 #include <type_traits>
 
 #include "respira/sim/contact.h"
+#include "respira/sim/internal/parallel_for.h"
 #include "respira/sim/internal/jet_pack.h"
 #include "respira/sim/layer.h"
 #include "respira/sim/step/rigid_step.h"
@@ -32,13 +33,15 @@ template <typename T, typename FaceTerm>
 T BlockedSum(Eigen::Index faces, const ParallelOptions& par, std::vector<T>* blocks, const FaceTerm& term) {
   const int nb = static_cast<int>((faces + kReductionBlock - 1) / kReductionBlock);
   blocks->assign(static_cast<size_t>(nb), T(0));
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (faces >= par.min_items)
-  for (int b = 0; b < nb; ++b) {
-    T s = T(0);
-    const Eigen::Index end = std::min<Eigen::Index>(faces, Eigen::Index(b + 1) * kReductionBlock);
-    for (Eigen::Index f = Eigen::Index(b) * kReductionBlock; f < end; ++f) s += term(f);
-    (*blocks)[b] = s;
-  }
+  internal::ParallelFor(
+      nb, par,
+      [&](int b) {
+        T s = T(0);
+        const Eigen::Index end = std::min<Eigen::Index>(faces, Eigen::Index(b + 1) * kReductionBlock);
+        for (Eigen::Index f = Eigen::Index(b) * kReductionBlock; f < end; ++f) s += term(f);
+        (*blocks)[b] = s;
+      },
+      /*work=*/faces);
   T total = T(0);
   for (const T& s : *blocks) total += s;
   return total;
@@ -103,32 +106,36 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
         ws->corner_gradient(2, col) = internal::GetLane<T>(g.z, i);
       }
     };
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-    for (int q = 0; q < groups; ++q) {
-      const Eigen::Index f0 = Eigen::Index(q) * L;
-      const P3 a = gather(f0, 0), b = gather(f0, 1), cc = gather(f0, 2);
-      scatter(f0, 0, b.cross(cc));
-      scatter(f0, 1, cc.cross(a));
-      scatter(f0, 2, a.cross(b));
-    }
+    internal::ParallelFor(
+        groups, par,
+        [&](int q) {
+          const Eigen::Index f0 = Eigen::Index(q) * L;
+          const P3 a = gather(f0, 0), b = gather(f0, 1), cc = gather(f0, 2);
+          scatter(f0, 0, b.cross(cc));
+          scatter(f0, 1, cc.cross(a));
+          scatter(f0, 2, a.cross(b));
+        },
+        /*work=*/nf);
   }
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-  for (Eigen::Index f = lane_faces; f < nf; ++f) {
-    // 6 grad V at the corners: b x c, c x a, a x b (the 1/6 is applied below).
-    const V a = at(x0, F(f, 0)), b = at(x0, F(f, 1)), cc = at(x0, F(f, 2));
-    put(ws->corner_gradient, 3 * f, b.cross(cc));
-    put(ws->corner_gradient, 3 * f + 1, cc.cross(a));
-    put(ws->corner_gradient, 3 * f + 2, a.cross(b));
-  }
+  internal::ParallelFor(
+      static_cast<int>(nf - lane_faces), par,
+      [&](int k) {
+        const Eigen::Index f = lane_faces + k;
+        // 6 grad V at the corners: b x c, c x a, a x b (the 1/6 is applied below).
+        const V a = at(x0, F(f, 0)), b = at(x0, F(f, 1)), cc = at(x0, F(f, 2));
+        put(ws->corner_gradient, 3 * f, b.cross(cc));
+        put(ws->corner_gradient, 3 * f + 1, cc.cross(a));
+        put(ws->corner_gradient, 3 * f + 2, a.cross(b));
+      },
+      /*work=*/nf);
   const int nv = static_cast<int>(c.vertices.size());
   const T sixth = T(1.0 / 6.0);
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
-  for (int k = 0; k < nv; ++k) {
+  internal::ParallelFor(nv, par, [&](int k) {
     const Index e = c.vertices[k];
     V g{T(0), T(0), T(0)};
     for (int s = c.corner_offset[k]; s < c.corner_offset[k + 1]; ++s) g += at(ws->corner_gradient, c.corner[s]);
     put(ws->direction, e, g * (sixth * ws->inverse_mass[e]));  // 0 for pinned elements
-  }
+  });
   // 6 V(l) = c0 + c1 l + c2 l^2 + c3 l^3, summed over faces in fixed blocks.
   // With a(l) = a + l da etc.: c0 = a.(b x c), c1 = da.(b x c) + db.(c x a)
   // + dc.(a x b), c2 = a.(db x dc) + b.(dc x da) + c.(da x db),
@@ -136,59 +143,61 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   const Matrix3X<T>& d = ws->direction;
   const int nb = static_cast<int>((nf + kReductionBlock - 1) / kReductionBlock);
   ws->block_cubic.assign(static_cast<size_t>(nb), {T(0), T(0), T(0), T(0)});
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nf >= par.min_items)
-  for (int blk = 0; blk < nb; ++blk) {
-    T s0 = T(0), s1 = T(0), s2 = T(0), s3 = T(0);
-    const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(blk + 1) * kReductionBlock);
-    Eigen::Index f = Eigen::Index(blk) * kReductionBlock;
-    if constexpr (std::is_same_v<T, double> || internal::JetTraits<T>::kIsJet) {
-      // kPackLanes faces at a time (see internal::Pack; internal::JetPack for
-      // Jets); lanes are summed in a fixed order at the end of the block, so
-      // the result still does not depend on the thread count.
-      using Lane = typename internal::LaneOf<T>::type;
-      using P3 = internal::S3<Lane>;
-      constexpr int L = internal::kPackLanes;
-      Lane p0(0.0), p1(0.0), p2(0.0), p3(0.0);
-      auto gather = [&](const Matrix3X<T>& m, const Eigen::Index* rows, int corner) {
-        P3 v;
-        for (int i = 0; i < L; ++i) {
-          const Index e = F(rows[i], corner);
-          internal::SetLane(&v.x, i, m(0, e));
-          internal::SetLane(&v.y, i, m(1, e));
-          internal::SetLane(&v.z, i, m(2, e));
+  internal::ParallelFor(
+      nb, par,
+      [&](int blk) {
+        T s0 = T(0), s1 = T(0), s2 = T(0), s3 = T(0);
+        const Eigen::Index end = std::min<Eigen::Index>(nf, Eigen::Index(blk + 1) * kReductionBlock);
+        Eigen::Index f = Eigen::Index(blk) * kReductionBlock;
+        if constexpr (std::is_same_v<T, double> || internal::JetTraits<T>::kIsJet) {
+          // kPackLanes faces at a time (see internal::Pack; internal::JetPack for
+          // Jets); lanes are summed in a fixed order at the end of the block, so
+          // the result still does not depend on the thread count.
+          using Lane = typename internal::LaneOf<T>::type;
+          using P3 = internal::S3<Lane>;
+          constexpr int L = internal::kPackLanes;
+          Lane p0(0.0), p1(0.0), p2(0.0), p3(0.0);
+          auto gather = [&](const Matrix3X<T>& m, const Eigen::Index* rows, int corner) {
+            P3 v;
+            for (int i = 0; i < L; ++i) {
+              const Index e = F(rows[i], corner);
+              internal::SetLane(&v.x, i, m(0, e));
+              internal::SetLane(&v.y, i, m(1, e));
+              internal::SetLane(&v.z, i, m(2, e));
+            }
+            return v;
+          };
+          for (; f + L <= end; f += L) {
+            Eigen::Index rows[L];
+            for (int i = 0; i < L; ++i) rows[i] = f + i;
+            const P3 a = gather(x, rows, 0), b = gather(x, rows, 1), cc = gather(x, rows, 2);
+            const P3 da = gather(d, rows, 0), db = gather(d, rows, 1), dc = gather(d, rows, 2);
+            const P3 bc = b.cross(cc), dbdc = db.cross(dc);
+            p0 += a.dot(bc);
+            p1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
+            p2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
+            p3 += da.dot(dbdc);
+          }
+          for (int i = 0; i < L; ++i) {
+            s0 += internal::GetLane<T>(p0, i);
+            s1 += internal::GetLane<T>(p1, i);
+            s2 += internal::GetLane<T>(p2, i);
+            s3 += internal::GetLane<T>(p3, i);
+          }
         }
-        return v;
-      };
-      for (; f + L <= end; f += L) {
-        Eigen::Index rows[L];
-        for (int i = 0; i < L; ++i) rows[i] = f + i;
-        const P3 a = gather(x, rows, 0), b = gather(x, rows, 1), cc = gather(x, rows, 2);
-        const P3 da = gather(d, rows, 0), db = gather(d, rows, 1), dc = gather(d, rows, 2);
-        const P3 bc = b.cross(cc), dbdc = db.cross(dc);
-        p0 += a.dot(bc);
-        p1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
-        p2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
-        p3 += da.dot(dbdc);
-      }
-      for (int i = 0; i < L; ++i) {
-        s0 += internal::GetLane<T>(p0, i);
-        s1 += internal::GetLane<T>(p1, i);
-        s2 += internal::GetLane<T>(p2, i);
-        s3 += internal::GetLane<T>(p3, i);
-      }
-    }
-    for (; f < end; ++f) {
-      const Index ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
-      const V a = at(x, ia), b = at(x, ib), cc = at(x, ic);
-      const V da = at(d, ia), db = at(d, ib), dc = at(d, ic);
-      const V bc = b.cross(cc), dbdc = db.cross(dc);
-      s0 += a.dot(bc);
-      s1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
-      s2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
-      s3 += da.dot(dbdc);
-    }
-    ws->block_cubic[blk] = {s0, s1, s2, s3};
-  }
+        for (; f < end; ++f) {
+          const Index ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
+          const V a = at(x, ia), b = at(x, ib), cc = at(x, ic);
+          const V da = at(d, ia), db = at(d, ib), dc = at(d, ic);
+          const V bc = b.cross(cc), dbdc = db.cross(dc);
+          s0 += a.dot(bc);
+          s1 += da.dot(bc) + db.dot(cc.cross(a)) + dc.dot(a.cross(b));
+          s2 += a.dot(dbdc) + b.dot(dc.cross(da)) + cc.dot(da.cross(db));
+          s3 += da.dot(dbdc);
+        }
+        ws->block_cubic[blk] = {s0, s1, s2, s3};
+      },
+      /*work=*/nf);
   std::array<T, 4> coef{T(0), T(0), T(0), T(0)};
   for (const auto& s : ws->block_cubic)
     for (int p = 0; p < 4; ++p) coef[p] += s[p];
@@ -205,11 +214,10 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   const T p_l = coef[0] + l0 * (coef[1] + l0 * (coef[2] + l0 * coef[3]));
   const T dp_l = coef[1] + l0 * (T(2) * coef[2] + l0 * T(3) * coef[3]);
   const T l = l0 - p_l / dp_l;
-#pragma omp parallel for schedule(static) num_threads(par.threads) if (nv >= par.min_items)
-  for (int k = 0; k < nv; ++k) {
+  internal::ParallelFor(nv, par, [&](int k) {
     const Index e = c.vertices[k];
     x.col(e) += l * d.col(e);
-  }
+  });
   *pressure_Pa += l / T(dt * dt);
   return true;
 }
