@@ -14,11 +14,15 @@
 
 namespace respira::bench {
 
-inline double ProcessCpuSeconds() {
+// CPU seconds of a clock: CLOCK_PROCESS_CPUTIME_ID (all threads) or
+// CLOCK_THREAD_CPUTIME_ID (this one).
+inline double CpuSeconds(clockid_t clock) {
   timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  clock_gettime(clock, &t);
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
+
+inline double ProcessCpuSeconds() { return CpuSeconds(CLOCK_PROCESS_CPUTIME_ID); }
 
 // step(which, k) steps simulator `which` (0: one thread, 1: several) for its
 // k-th time and returns false on failure. Each benchmark iteration is one

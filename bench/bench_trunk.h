@@ -7,16 +7,13 @@
 
 #include <map>
 
+#include "bench_threads.h"
 #include "respira/data_io/scene.h"
 #include "respira/phantoms/trunk.h"
 
 namespace respira::bench {
 
-inline double ThreadCpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
+inline double ThreadCpuSeconds() { return CpuSeconds(CLOCK_THREAD_CPUTIME_ID); }
 
 // The scene for a mean edge of `edge_mm`, built once per process.
 inline const data_io::Scene& TrunkScene(int edge_mm) {

@@ -1,4 +1,4 @@
-# A consumer of an installed respira: respira::sim only (Eigen and Threads).
+# A consumer of an installed respira: respira::sim only (Eigen, Threads and OpenMP).
 cmake_minimum_required(VERSION 3.20)
 project(respira_consumer LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)

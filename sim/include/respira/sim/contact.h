@@ -333,7 +333,7 @@ ContactResult ProjectOutOfSurface(Matrix3X<T>* x, const std::vector<uint8_t>& pi
   internal::ParallelForRanges(n, par, [&](int begin, int end) {
     int tested_here = 0, projected_here = 0;
     double depth_here = 0.0;
-    for (int i = begin; i < end; ++i) one(i, &tested_here, &projected_here, &depth_here);
+    internal::RunRangeOutlined([&](int i) { one(i, &tested_here, &projected_here, &depth_here); }, begin, end);
     std::lock_guard<std::mutex> lock(totals);
     tested += tested_here;
     projected += projected_here;

@@ -123,12 +123,12 @@ void FollowedVertexNormals(const Matrix3X<T>& x, const LayerBinding& b, LayerScr
   const bool subset = !b.used_faces.empty();
   const int faces = subset ? static_cast<int>(b.used_faces.size()) : nf;
   const int vertices = subset ? static_cast<int>(b.used_vertices.size()) : nv;
-  internal::ParallelFor(faces, par, [&](int k) {
+  internal::ParallelForOutlined(faces, par, [&](int k) {
     const int f = subset ? b.used_faces[k] : k;
     const Vec3<T> a = x.col(V[L(f, 0)]), bb = x.col(V[L(f, 1)]), c = x.col(V[L(f, 2)]);
     fn.col(f) = (bb - a).cross(c - a);
   });
-  internal::ParallelFor(vertices, par, [&](int k) {
+  internal::ParallelForOutlined(vertices, par, [&](int k) {
     const int v = subset ? b.used_vertices[k] : k;
     Vec3<T> n = Vec3<T>::Zero();
     for (int32_t s = b.vertex_face_offset[v]; s < b.vertex_face_offset[v + 1]; ++s) n += fn.col(b.vertex_face[s]);
@@ -148,7 +148,7 @@ void PlaceLayer(const Matrix3X<T>& x_followed_source, const LayerBinding& bindin
   FollowedVertexNormals(x_followed_source, binding, &s, par);
   const int n = static_cast<int>(layer_nodes.size());
   const Matrix3X<T>& src = x_followed_source;
-  internal::ParallelFor(n, par, [&](int i) {
+  internal::ParallelForOutlined(n, par, [&](int i) {
     const std::array<Index, 3>& c = binding.corners[i];
     const std::array<int32_t, 3>& cl = binding.corner_local[i];
     const Eigen::Vector3d& w = binding.barycentric[i];

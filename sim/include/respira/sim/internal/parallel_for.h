@@ -19,6 +19,20 @@ namespace respira::sim::internal {
 // rest), few enough that claiming costs nothing.
 constexpr int kChunksPerThread = 4;
 
+// The loops that were OpenMP regions before the pool (the *Outlined
+// variants) run each range inside an OpenMP region of one thread: GCC
+// outlines the region's loop into a function of its own, and since it fuses
+// multiply-adds (FMA) per function, where a loop's code stands decides its
+// last bits. Compiled there as before, the double step stays bitwise that of
+// the OpenMP build (sim_jet_bench's double_x_hash), for any thread count: the
+// pool's chunks run the same outlined loop. A team of one thread starts no
+// thread and waits for none (libgomp runs it on the caller).
+template <typename Body>
+void RunRangeOutlined(const Body& body, int begin, int end) {
+#pragma omp parallel for schedule(static) num_threads(1)
+  for (int i = begin; i < end; ++i) body(i);
+}
+
 // body(begin, end) over a fixed partition of [0, n) into ranges. `work`
 // (defaults to n) is what is compared with min_items, for loops over blocks
 // of items.
@@ -47,6 +61,12 @@ inline void ParallelFor(int n, const ParallelOptions& par, const Body& body, int
         for (int i = begin; i < end; ++i) body(i);
       },
       work);
+}
+
+// The same, each range in RunRangeOutlined (above).
+template <typename Body>
+inline void ParallelForOutlined(int n, const ParallelOptions& par, const Body& body, int64_t work = -1) {
+  ParallelForRanges(n, par, [&](int begin, int end) { RunRangeOutlined(body, begin, end); }, work);
 }
 
 }  // namespace respira::sim::internal

@@ -33,7 +33,7 @@ template <typename T, typename FaceTerm>
 T BlockedSum(Eigen::Index faces, const ParallelOptions& par, std::vector<T>* blocks, const FaceTerm& term) {
   const int nb = static_cast<int>((faces + kReductionBlock - 1) / kReductionBlock);
   blocks->assign(static_cast<size_t>(nb), T(0));
-  internal::ParallelFor(
+  internal::ParallelForOutlined(
       nb, par,
       [&](int b) {
         T s = T(0);
@@ -106,7 +106,7 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
         ws->corner_gradient(2, col) = internal::GetLane<T>(g.z, i);
       }
     };
-    internal::ParallelFor(
+    internal::ParallelForOutlined(
         groups, par,
         [&](int q) {
           const Eigen::Index f0 = Eigen::Index(q) * L;
@@ -117,7 +117,7 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
         },
         /*work=*/nf);
   }
-  internal::ParallelFor(
+  internal::ParallelForOutlined(
       static_cast<int>(nf - lane_faces), par,
       [&](int k) {
         const Eigen::Index f = lane_faces + k;
@@ -130,7 +130,7 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
       /*work=*/nf);
   const int nv = static_cast<int>(c.vertices.size());
   const T sixth = T(1.0 / 6.0);
-  internal::ParallelFor(nv, par, [&](int k) {
+  internal::ParallelForOutlined(nv, par, [&](int k) {
     const Index e = c.vertices[k];
     V g{T(0), T(0), T(0)};
     for (int s = c.corner_offset[k]; s < c.corner_offset[k + 1]; ++s) g += at(ws->corner_gradient, c.corner[s]);
@@ -143,7 +143,7 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   const Matrix3X<T>& d = ws->direction;
   const int nb = static_cast<int>((nf + kReductionBlock - 1) / kReductionBlock);
   ws->block_cubic.assign(static_cast<size_t>(nb), {T(0), T(0), T(0), T(0)});
-  internal::ParallelFor(
+  internal::ParallelForOutlined(
       nb, par,
       [&](int blk) {
         T s0 = T(0), s1 = T(0), s2 = T(0), s3 = T(0);
@@ -214,7 +214,7 @@ bool ProjectCompartment(Model<T>* model, const Compartment<T>& c, double dt, con
   const T p_l = coef[0] + l0 * (coef[1] + l0 * (coef[2] + l0 * coef[3]));
   const T dp_l = coef[1] + l0 * (T(2) * coef[2] + l0 * T(3) * coef[3]);
   const T l = l0 - p_l / dp_l;
-  internal::ParallelFor(nv, par, [&](int k) {
+  internal::ParallelForOutlined(nv, par, [&](int k) {
     const Index e = c.vertices[k];
     x.col(e) += l * d.col(e);
   });
