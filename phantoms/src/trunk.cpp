@@ -497,6 +497,14 @@ TrunkPhantom MakeTrunkPhantom(const TrunkOptions& a) {
                 << " N/m) on the membrane law, contraction and rim links per unit area and length, no wall LAFs "
                    "and no tendon links.";
   Json s = SceneHeader(description.str(), a.duration_s, GravityOf(a.posture), true);
+  // The contraction LAFs integrated implicitly, the target moving with the
+  // node (lumping 1: the explicit breath to 0.01 mm apex descent): their
+  // stiffness no longer sets the critical step (1.06 -> 9.0 ms estimated;
+  // a 2x stiffer diaphragm completes at 1 ms; BENCHMARKS.md).
+  if (a.implicit_contraction) {
+    s["simulation"]["implicit_contraction"] = true;
+    s["simulation"]["implicit_contraction_lumping"] = 1.0;
+  }
   s["regions"] = regions;
   s["compartments"] = Json::array({Compartment("abdomen_compartment", {"diaphragm", "abdomen"})});
   if (!loads.empty()) s["loads"] = loads;

@@ -112,6 +112,9 @@ void AddTrunkPhantom(CLI::App& phantom, CommandRunner& run) {
                   "With --tissue membrane: the stiffness of the dome rim's attachment to the ribs per metre of "
                   "rim (N/m^2), split over the rim links by their share of the rim's length")
       ->capture_default_str();
+  cmd->add_flag("--explicit-contraction{false}", a->o.implicit_contraction,
+               "Integrate the diaphragm's contraction LAFs explicitly, as the source paper (default: implicitly, "
+               "so that their stiffness does not limit the time step)");
   cmd->add_flag("--lung-mechanics", a->o.lung_mechanics,
                "Give the lungs their own pressure: P_pl = -R Q - (V - V0) / C_L on the ribs and the diaphragm "
                "(off by default)");

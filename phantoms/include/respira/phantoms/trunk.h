@@ -37,6 +37,10 @@
 //    position (sim::BindLayer refuses a node it cannot bind so).
 //  - meshes: rings of near-equilateral triangles with a mean edge at most
 //    mean_edge_m (MakeMappedSphereRings and MakeSkinSurface).
+// The contraction LAFs are integrated implicitly by default (lumping 1, the
+// explicit breath to 0.01 mm apex descent): a 2x stiffer diaphragm
+// completes a breath at 1 ms, and the trunk's step limit (about 1.5 ms) is
+// then the sternum's costal links (BENCHMARKS.md).
 // Posture: none by default. Under gravity (supine, upright) the rest shape
 // is not an equilibrium (nothing pre-stresses it): in supine the free ribs
 // sag by about 8 mm and the dome, held against shear only by its local shape
@@ -141,6 +145,10 @@ struct TrunkOptions {
   double lung_compliance_m3_per_Pa = 0.2e-3 / 98.0665;     // 0.2 L/cmH2O
   double lung_resistance_Pa_s_per_m3 = 2 * 98.0665 / 1e-3;  // 2 cmH2O/(L/s)
   double lung_rest_pleural_pressure_Pa = -5 * 98.0665;      // -5 cmH2O
+  // The diaphragm's contraction LAFs integrated implicitly (scene
+  // simulation.implicit_contraction, lumping 1), so that a stiffer diaphragm
+  // does not shrink the stable step; false: explicit, as the paper.
+  bool implicit_contraction = true;
   double time_step_s = 0.0;   // 0: 1 ms, or twice StableTimeStep if that is smaller
   ProgressCallback progress;  // optional
 
