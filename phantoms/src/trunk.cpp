@@ -65,11 +65,6 @@ double MeshWithMeanEdgeAtMost(double target_m, Make make) {
 Eigen::Vector3d RibHingeAxis(const Eigen::MatrixX3d& line, int i, int n, double bucket_handle_deg) {
   Eigen::Vector3d t = (line.row(1) - line.row(0)).transpose();
   t.z() = 0;
-  // Pump handle only: the axis as written before the bucket handle existed,
-  // unnormalised (the loader normalises it), so that the default trunk stays
-  // bitwise what it was (the auto-placement twin's convergence is sensitive
-  // to the last bit of the generic model: closing note, session 6).
-  if (bucket_handle_deg == 0) return t;
   t.normalize();
   const double f = n > 1 ? static_cast<double>(i) / (n - 1) : 1.0;
   const double angle = bucket_handle_deg * M_PI / 180 * f * f;

@@ -289,22 +289,6 @@ void MakeDomeAbdomen(double edge_m, double a_m, double b_m, double z_rim_m, doub
 void MakeLungSurface(double edge_m, double a_m, double b_m, double z_rim_m, double gap_m, double dome_height_m,
                      double wall_m, double lung_height_m, const RibCage& cage, double inset_m, double footprint,
                      Eigen::MatrixX3d* V, MatrixX3i* F) {
-  // Footprint 1 (the whole dome): the expression as it was before footprints,
-  // so that the default trunk stays bit for bit what it was (the compiler's
-  // multiply-add contraction depends on the expression's shape).
-  if (footprint == 1) {
-    auto whole = [&](const Eigen::Vector3d& u) {
-      const double x = u.x(), y = u.y(), z = u.z();
-      const double base = z_rim_m + gap_m + dome_height_m * std::sqrt(std::max(0.0, 1 - x * x - y * y));
-      if (z < 0) return Eigen::Vector3d(a_m * x, b_m * y, base + wall_m * (1 + z));
-      const double zz = base + wall_m + lung_height_m * std::sqrt(z);
-      double A, B;
-      CageSemiAxes(cage, std::atan2(y, std::abs(x)), zz, &A, &B);
-      return Eigen::Vector3d(std::min(a_m, A - inset_m) * x, std::min(b_m, B - inset_m) * y, zz);
-    };
-    MakeMappedSphereRings(whole, edge_m, V, F);
-    return;
-  }
   const double fa = footprint * a_m, fb = footprint * b_m;
   auto map = [&](const Eigen::Vector3d& u) {
     const double x = u.x(), y = u.y(), z = u.z();

@@ -143,10 +143,10 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   // point that slides from loop to loop (which flagged and unflagged points
   // until the loop budget ran out).
   //
-  // NOT robust (found 2026-12-21 at the session-6 merge): with sim/ changes
-  // that move no registration number by more than rounding (the thread pool's
-  // loop bodies, the generic trunk bit for bit the same), the outer loop no
-  // longer settles within 20 or 40 loops: two outlier flags and the sliding
+  // NOT robust (found 2026-12-21 at the session-6 merge): with changes that
+  // move the model by rounding only (the thread pool's loop bodies; the trunk
+  // phantom's vertices by float ulps; also with those restored bit for bit),
+  // the outer loop no longer settles within 20 or 40 loops: two outlier flags and the sliding
   // correspondences cycle (inlier RMS 3.3-3.6 mm, at the 3-sigma bar), with
   // the errors below unchanged to 0.2 mm. So the loop's termination is printed
   // and not asserted until the auto-placement loop has a settling rule
