@@ -147,8 +147,9 @@ TEST(Twin, AutoPlacementFrom30DegreesAnd100mm) {
   // move the model by rounding only (the thread pool's loop bodies; the trunk
   // phantom's vertices by float ulps; also with those restored bit for bit),
   // the outer loop no longer settles within 20 or 40 loops: two outlier flags and the sliding
-  // correspondences cycle (inlier RMS 3.3-3.6 mm, at the 3-sigma bar), with
-  // the errors below unchanged to 0.2 mm. So the loop's termination is printed
+  // correspondences cycle (inlier RMS 3.3-3.6 mm, at the 3-sigma bar). The
+  // errors move too: skin 9.38 mm RMS and ribs 5.22 mm mean (8.94 and 5.00
+  // before), the worst rib 16.7 mm (8.7). So the loop's termination is printed
   // and not asserted until the auto-placement loop has a settling rule
   // (issue 9); the errors, the substance of this test, are.
   if (sum.termination_type != "converged")
